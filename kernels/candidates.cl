@@ -1,0 +1,1 @@
+/* candidates.cl - placeholder filled by the recognizer */

@@ -1,0 +1,242 @@
+/* hosvd.c - the N-mode SVD of De Lathauwer, De Moor and Vandewalle (2000).
+ *
+ * U_n = leading left singular vectors of X_(n); Z = X x_1 U_1^T ... x_N U_N^T.
+ * Factor n comes from one of two routes (docs/design.md):
+ *  - Gram: G = X_(n) X_(n)^T (an OpenCL kernel, I_n x I_n), then LAPACKE_dsyevd.
+ *    Cheap when the unfolding is wide (J_n >> I_n) but it squares the condition
+ *    number: sigma_k = sqrt(lambda_k) carries an absolute error of about
+ *    eps * sigma_1^2 / sigma_k, so values below ~1e-8 sigma_1 lose all accuracy.
+ *  - SVD: LAPACKE_dgesdd on the unfolding itself (copied back from the device),
+ *    accurate to about eps * sigma_1 for every value.
+ * AUTO takes the Gram route when J_n >= 4 I_n and the SVD route otherwise.
+ */
+#include "internal.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct mct_hosvd {
+    size_t order;
+    size_t shape[MCT_MAX_ORDER];
+    size_t rank[MCT_MAX_ORDER];
+    size_t nsv[MCT_MAX_ORDER];
+    double *factor[MCT_MAX_ORDER]; /* shape[n] x rank[n] */
+    double *sv[MCT_MAX_ORDER];     /* nsv[n] = min(I_n, J_n) values, descending */
+    double *core;                  /* prod(rank) */
+};
+
+mct_hosvd_options mct_hosvd_options_default(void) {
+    mct_hosvd_options o = {NULL, 0.0, MCT_FACTOR_AUTO};
+    return o;
+}
+
+void mct_hosvd_destroy(mct_hosvd *h) {
+    if (!h) return;
+    for (size_t n = 0; n < MCT_MAX_ORDER; n++) {
+        free(h->factor[n]);
+        free(h->sv[n]);
+    }
+    free(h->core);
+    free(h);
+}
+
+/* One factor: all min(I, J) singular values into sv, the leading `want` (0 = numerical rank)
+ * left singular vectors into *u (malloc'd, I x rank). */
+static mct_status mode_factor(mct_context *ctx, cl_mem xb, const size_t *shape, size_t order,
+                              size_t mode, const mct_hosvd_options *o, size_t *rank_out,
+                              double **u_out, double *sv) {
+    mct_status st = MCT_OK;
+    size_t a, i, b;
+    mct_view3(shape, order, mode, &a, &i, &b);
+    size_t j = a * b, k = i < j ? i : j;
+    double *work = NULL, *vecs = NULL, *w = NULL, *u = NULL;
+    cl_mem gb = NULL, mb = NULL;
+    size_t want = o->rank ? o->rank[mode] : 0;
+    MCT_CHECK(want > k, MCT_ERR_RANK,
+              "mct_hosvd_compute: rank[%zu] = %zu but the mode-%zu unfolding is %zu x %zu "
+              "(at most %zu)",
+              mode, want, mode, i, j, k);
+    int gram = o->method == MCT_FACTOR_GRAM || (o->method == MCT_FACTOR_AUTO && j >= 4 * i);
+    if (gram) {
+        work = malloc(i * i * sizeof(double));
+        w = malloc(i * sizeof(double));
+        MCT_CHECK(!work || !w, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", i, i);
+        MCT_TRY(mct_buffer(ctx, i * i * sizeof(double), NULL, &gb));
+        MCT_TRY(mct_dev_unfolding_gram(ctx, xb, a, i, b, gb));
+        MCT_TRY(mct_read(ctx, gb, i * i * sizeof(double), work));
+        MCT_TRY(mct_syev_desc(ctx, work, i, w));
+        for (size_t c = 0; c < k; c++) sv[c] = w[c] > 0 ? sqrt(w[c]) : 0.0;
+        vecs = work; /* i x i, columns in descending order */
+    } else {
+        work = malloc(i * j * sizeof(double));
+        vecs = malloc(i * k * sizeof(double));
+        MCT_CHECK(!work || !vecs, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", i,
+                  j);
+        MCT_TRY(mct_buffer(ctx, i * j * sizeof(double), NULL, &mb));
+        MCT_TRY(mct_dev_permute(ctx, xb, mb, a, i, b, MCT_LAYOUT_NUMPY, 0));
+        MCT_TRY(mct_read(ctx, mb, i * j * sizeof(double), work));
+        MCT_TRY(mct_svd(ctx, work, i, j, vecs, sv, NULL));
+    }
+    size_t ld = gram ? i : k; /* columns of vecs */
+    size_t r = want;
+    if (r == 0) {
+        double thr = o->tol > 0 ? o->tol * sv[0]
+                     : gram     ? sqrt((double)i * DBL_EPSILON) * sv[0]
+                                : (double)(i > j ? i : j) * DBL_EPSILON * sv[0];
+        r = 0;
+        while (r < k && sv[r] > thr) r++;
+        if (r == 0) r = 1; /* a zero tensor keeps one (zero) component */
+    }
+    u = malloc(i * r * sizeof(double));
+    MCT_CHECK(!u, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", i, r);
+    for (size_t row = 0; row < i; row++)
+        memcpy(u + row * r, vecs + row * ld, r * sizeof(double));
+    mct_sign_largest_positive(u, i, r);
+    *u_out = u;
+    u = NULL;
+    *rank_out = r;
+cleanup:
+    if (vecs != work) free(vecs);
+    free(work);
+    free(w);
+    free(u);
+    if (gb) clReleaseMemObject(gb);
+    if (mb) clReleaseMemObject(mb);
+    return st;
+}
+
+/* y = x x_0 F_0 ... on the device; F_n given as rows[n] x shape_n row-major host arrays,
+ * with cs the running shape (updated). Returns the result buffer in *out. */
+static mct_status chain_products(mct_context *ctx, cl_mem x, size_t *cs, size_t order,
+                                 double *const *f, const size_t *rows, cl_mem *out) {
+    mct_status st = MCT_OK;
+    cl_mem cur = x, nxt = NULL, ub = NULL;
+    for (size_t m = 0; m < order; m++) {
+        size_t a, i, b;
+        mct_view3(cs, order, m, &a, &i, &b);
+        MCT_TRY(mct_buffer(ctx, rows[m] * i * sizeof(double), f[m], &ub));
+        MCT_TRY(mct_buffer(ctx, a * rows[m] * b * sizeof(double), NULL, &nxt));
+        MCT_TRY(mct_dev_mode_product(ctx, cur, a, i, b, ub, rows[m], nxt));
+        clReleaseMemObject(ub);
+        ub = NULL;
+        if (cur != x) clReleaseMemObject(cur);
+        cur = nxt;
+        nxt = NULL;
+        cs[m] = rows[m];
+    }
+    *out = cur;
+    cur = NULL;
+cleanup:
+    if (cur && cur != x) clReleaseMemObject(cur);
+    if (nxt) clReleaseMemObject(nxt);
+    if (ub) clReleaseMemObject(ub);
+    return st;
+}
+
+static double *transpose_copy(const double *u, size_t m, size_t k) {
+    double *t = malloc(m * k * sizeof(double));
+    if (t)
+        for (size_t r = 0; r < m; r++)
+            for (size_t c = 0; c < k; c++) t[c * m + r] = u[r * k + c];
+    return t;
+}
+
+mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                             const mct_hosvd_options *opts, mct_hosvd **out) {
+    if (!ctx) return MCT_ERR_INVALID_ARG;
+    mct_clear_error(ctx);
+    mct_status st = MCT_OK;
+    mct_hosvd *h = NULL;
+    cl_mem xb = NULL, zb = NULL;
+    double *ft[MCT_MAX_ORDER] = {0};
+    size_t n;
+    mct_hosvd_options o = opts ? *opts : mct_hosvd_options_default();
+    MCT_CHECK(!out, MCT_ERR_INVALID_ARG, "mct_hosvd_compute: out is NULL");
+    *out = NULL;
+    MCT_CHECK(!x, MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x is NULL");
+    MCT_TRY(mct_check_shape(ctx, shape, order, &n, "mct_hosvd_compute"));
+    MCT_CHECK(o.method < MCT_FACTOR_AUTO || o.method > MCT_FACTOR_SVD, MCT_ERR_INVALID_ARG,
+              "mct_hosvd_compute: unknown factor method %d", (int)o.method);
+    MCT_CHECK(!(o.tol >= 0 && o.tol < 1), MCT_ERR_INVALID_ARG,
+              "mct_hosvd_compute: tol %g is not in [0, 1)", o.tol);
+    h = calloc(1, sizeof *h);
+    MCT_CHECK(!h, MCT_ERR_NOMEM, "mct_hosvd_compute: calloc failed");
+    h->order = order;
+    memcpy(h->shape, shape, order * sizeof(size_t));
+    MCT_TRY(mct_buffer(ctx, n * sizeof(double), x, &xb));
+    for (size_t m = 0; m < order; m++) {
+        size_t a, i, b;
+        mct_view3(shape, order, m, &a, &i, &b);
+        h->nsv[m] = i < a * b ? i : a * b;
+        h->sv[m] = malloc(h->nsv[m] * sizeof(double));
+        MCT_CHECK(!h->sv[m], MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+        MCT_TRY(mode_factor(ctx, xb, shape, order, m, &o, &h->rank[m], &h->factor[m], h->sv[m]));
+        ft[m] = transpose_copy(h->factor[m], shape[m], h->rank[m]);
+        MCT_CHECK(!ft[m], MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+    }
+    size_t cs[MCT_MAX_ORDER], csize = 1;
+    memcpy(cs, shape, order * sizeof(size_t));
+    MCT_TRY(chain_products(ctx, xb, cs, order, ft, h->rank, &zb));
+    for (size_t m = 0; m < order; m++) csize *= h->rank[m];
+    h->core = malloc(csize * sizeof(double));
+    MCT_CHECK(!h->core, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+    MCT_TRY(mct_read(ctx, zb, csize * sizeof(double), h->core));
+    *out = h;
+    h = NULL;
+cleanup:
+    for (size_t m = 0; m < MCT_MAX_ORDER; m++) free(ft[m]);
+    if (xb) clReleaseMemObject(xb);
+    if (zb && zb != xb) clReleaseMemObject(zb);
+    mct_hosvd_destroy(h);
+    return st;
+}
+
+size_t mct_hosvd_order(const mct_hosvd *h) { return h ? h->order : 0; }
+
+void mct_hosvd_ranks(const mct_hosvd *h, size_t *rank) {
+    if (h && rank) memcpy(rank, h->rank, h->order * sizeof(size_t));
+}
+
+mct_status mct_hosvd_core(const mct_hosvd *h, double *core) {
+    if (!h || !core) return MCT_ERR_INVALID_ARG;
+    size_t c = 1;
+    for (size_t m = 0; m < h->order; m++) c *= h->rank[m];
+    memcpy(core, h->core, c * sizeof(double));
+    return MCT_OK;
+}
+
+mct_status mct_hosvd_factor(const mct_hosvd *h, size_t mode, double *u) {
+    if (!h || !u || mode >= h->order) return MCT_ERR_INVALID_ARG;
+    memcpy(u, h->factor[mode], h->shape[mode] * h->rank[mode] * sizeof(double));
+    return MCT_OK;
+}
+
+mct_status mct_hosvd_singular_values(const mct_hosvd *h, size_t mode, double *s, size_t *count) {
+    if (!h || mode >= h->order) return MCT_ERR_INVALID_ARG;
+    if (count) *count = h->nsv[mode];
+    if (s) memcpy(s, h->sv[mode], h->nsv[mode] * sizeof(double));
+    return MCT_OK;
+}
+
+mct_status mct_hosvd_reconstruct(mct_context *ctx, const mct_hosvd *h, double *x_hat) {
+    if (!ctx) return MCT_ERR_INVALID_ARG;
+    mct_clear_error(ctx);
+    mct_status st = MCT_OK;
+    cl_mem zb = NULL, yb = NULL;
+    MCT_CHECK(!h || !x_hat, MCT_ERR_INVALID_ARG, "mct_hosvd_reconstruct: null argument");
+    size_t cs[MCT_MAX_ORDER], csize = 1, n = 1;
+    memcpy(cs, h->rank, h->order * sizeof(size_t));
+    for (size_t m = 0; m < h->order; m++) {
+        csize *= h->rank[m];
+        n *= h->shape[m];
+    }
+    MCT_TRY(mct_buffer(ctx, csize * sizeof(double), h->core, &zb));
+    MCT_TRY(chain_products(ctx, zb, cs, h->order, h->factor, h->shape, &yb));
+    MCT_TRY(mct_read(ctx, yb, n * sizeof(double), x_hat));
+cleanup:
+    if (zb) clReleaseMemObject(zb);
+    if (yb && yb != zb) clReleaseMemObject(yb);
+    return st;
+}

@@ -1,0 +1,125 @@
+/* internal.h - shared by the library's source files; not installed. */
+#ifndef MCT_INTERNAL_H
+#define MCT_INTERNAL_H
+
+#include "mocaptensor.h"
+
+#ifndef CL_TARGET_OPENCL_VERSION
+#define CL_TARGET_OPENCL_VERSION 120
+#endif
+#include <CL/cl.h>
+
+#include <stdarg.h>
+#include <stdint.h>
+
+#define MCT_ERRBUF 8192
+#define MCT_MAX_KERNELS 32
+
+typedef enum { MCT_PROG_UNFOLD, MCT_PROG_CONTRACT, MCT_PROG_CANDIDATES, MCT_PROG_COUNT } mct_prog_id;
+
+struct mct_context {
+    cl_platform_id platform;
+    cl_device_id device;
+    cl_context cl;
+    cl_command_queue queue;
+    cl_program programs[MCT_PROG_COUNT];
+    struct {
+        const char *name; /* static string */
+        cl_kernel kernel;
+    } kernels[MCT_MAX_KERNELS];
+    size_t nkernels;
+    char kernel_dir[1024];
+    mct_device_info info;
+    char err[MCT_ERRBUF];
+};
+
+/* Record the detail of a failure on ctx (printf style) and return `status`. */
+mct_status mct_fail(mct_context *ctx, mct_status status, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* One-line failure paths (after zstd's RETURN_ERROR_IF). Both jump to the
+ * function's `cleanup:` label with `st` set, so every resource is freed. */
+#define MCT_CHECK(cond, status, ...)                                                               \
+    do {                                                                                           \
+        if (cond) {                                                                                \
+            st = mct_fail(ctx, (status), __VA_ARGS__);                                             \
+            goto cleanup;                                                                          \
+        }                                                                                          \
+    } while (0)
+#define MCT_TRY(expr)                                                                              \
+    do {                                                                                           \
+        st = (expr);                                                                               \
+        if (st != MCT_OK) goto cleanup;                                                            \
+    } while (0)
+/* Every OpenCL call: records the call's text and its error code. */
+#define MCT_CL(call)                                                                               \
+    do {                                                                                           \
+        cl_int cl_rc_ = (call);                                                                    \
+        if (cl_rc_ != CL_SUCCESS) {                                                                \
+            st = mct_fail(ctx, cl_rc_ == CL_OUT_OF_HOST_MEMORY ||                                  \
+                                       cl_rc_ == CL_MEM_OBJECT_ALLOCATION_FAILURE ||               \
+                                       cl_rc_ == CL_OUT_OF_RESOURCES                               \
+                                   ? MCT_ERR_NOMEM                                                 \
+                                   : MCT_ERR_OPENCL,                                               \
+                          "%s: OpenCL error %d (%s)", #call, (int)cl_rc_, mct_cl_error_name(cl_rc_)); \
+            goto cleanup;                                                                          \
+        }                                                                                          \
+    } while (0)
+
+const char *mct_cl_error_name(cl_int code);
+void mct_clear_error(mct_context *ctx);
+
+/* size helpers: products that report overflow */
+int mct_mul_overflows(size_t a, size_t b, size_t *out);
+
+/* Kernels (kernels.c): get a cached kernel by name, building its program on first use. */
+mct_status mct_get_kernel(mct_context *ctx, mct_prog_id prog, const char *name, cl_kernel *out);
+void mct_release_programs(mct_context *ctx);
+
+/* Device buffers */
+mct_status mct_buffer(mct_context *ctx, size_t bytes, const void *host, cl_mem *out);
+mct_status mct_read(mct_context *ctx, cl_mem buf, size_t bytes, void *host);
+mct_status mct_write(mct_context *ctx, cl_mem buf, size_t bytes, const void *host);
+/* Launch with up to 3 dims; local may be NULL. */
+mct_status mct_launch(mct_context *ctx, cl_kernel k, cl_uint dims, const size_t *global,
+                      const size_t *local, const char *name);
+
+/* Validation of a shape: order in 1..MCT_MAX_ORDER, nonzero sizes, no overflow. */
+mct_status mct_check_shape(mct_context *ctx, const size_t *shape, size_t order, size_t *size,
+                           const char *what);
+/* (A, I, B) view of a C-order tensor around `mode`. */
+void mct_view3(const size_t *shape, size_t order, size_t mode, size_t *a, size_t *i, size_t *b);
+
+/* Device-level primitives (tensor.c) operating on cl_mem, used by hosvd.c and recognize.c. */
+typedef enum { MCT_LAYOUT_NUMPY = 0, MCT_LAYOUT_CYCLIC = 1, MCT_LAYOUT_FIBRES = 2 } mct_layout;
+/* dst = permuted copy of src viewed as (A, I, B); inverse=1 reads the layout and writes (A, I, B). */
+mct_status mct_dev_permute(mct_context *ctx, cl_mem src, cl_mem dst, size_t a, size_t i, size_t b,
+                           mct_layout layout, int inverse);
+/* Y[a, j, b] = sum_i U[j, i] X[a, i, b]; U is J x I row-major on the device. */
+mct_status mct_dev_mode_product(mct_context *ctx, cl_mem x, size_t a, size_t i, size_t b, cl_mem u,
+                                size_t j, cl_mem y);
+/* C[r, c] (ldc) = sum_{s<S} sum_{k<L} P[s*sp + r*L + k] Q[s*sq + c*L + k]; sym: P == Q and
+ * C symmetric (only half is computed, then mirrored). */
+mct_status mct_dev_contract_nt(mct_context *ctx, cl_mem p, size_t rows, size_t sp, cl_mem q,
+                               size_t cols, size_t sq, size_t len, size_t nsum, int sym, cl_mem c,
+                               size_t ldc);
+/* gram (I x I) of the mode unfolding of a device tensor viewed as (A, I, B). */
+mct_status mct_dev_unfolding_gram(mct_context *ctx, cl_mem x, size_t a, size_t i, size_t b,
+                                  cl_mem gram);
+
+/* LAPACK wrappers (linalg.c). */
+/* Thin SVD of the row-major m x n matrix a (destroyed): u (m x k), s (k), k = min(m, n);
+ * vt (k x n) may be NULL when not needed. */
+mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, double *s,
+                   double *vt);
+/* Eigen of symmetric n x n g (row-major, destroyed; eigenvectors written into it as columns),
+ * eigenvalues descending into w; eigenvectors reordered to match. */
+mct_status mct_syev_desc(mct_context *ctx, double *g, size_t n, double *w);
+/* Flip columns of the row-major m x k matrix u so that each column's entry of largest magnitude
+ * is positive (first on ties). */
+void mct_sign_largest_positive(double *u, size_t m, size_t k);
+
+#endif

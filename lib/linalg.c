@@ -1,0 +1,74 @@
+/* linalg.c - every LAPACKE call of the library. Row-major throughout. */
+#include "internal.h"
+
+#include <lapacke.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, double *s,
+                   double *vt) {
+    size_t k = m < n ? m : n;
+    double *vt_own = NULL, *copy = NULL, *superb = NULL;
+    mct_status st = MCT_OK;
+    if (!vt) {
+        vt_own = malloc(k * n * sizeof(double));
+        MCT_CHECK(!vt_own, MCT_ERR_NOMEM, "mct_svd: malloc(%zu x %zu) failed", k, n);
+        vt = vt_own;
+    }
+    /* dgesdd destroys a; keep a copy for the dgesvd fallback */
+    copy = malloc(m * n * sizeof(double));
+    MCT_CHECK(!copy, MCT_ERR_NOMEM, "mct_svd: malloc(%zu x %zu) failed", m, n);
+    memcpy(copy, a, m * n * sizeof(double));
+    lapack_int info = LAPACKE_dgesdd(LAPACK_ROW_MAJOR, 'S', (lapack_int)m, (lapack_int)n, a,
+                                     (lapack_int)n, s, u, (lapack_int)k, vt, (lapack_int)n);
+    if (info > 0) { /* divide and conquer did not converge: QR iteration instead */
+        superb = malloc((k > 1 ? k : 2) * sizeof(double));
+        MCT_CHECK(!superb, MCT_ERR_NOMEM, "mct_svd: malloc failed");
+        info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'S', 'S', (lapack_int)m, (lapack_int)n, copy,
+                              (lapack_int)n, s, u, (lapack_int)k, vt, (lapack_int)n, superb);
+    }
+    MCT_CHECK(info != 0, MCT_ERR_LAPACK, "LAPACKE_dgesdd/dgesvd(%zu x %zu): info %d", m, n,
+              (int)info);
+cleanup:
+    free(vt_own);
+    free(copy);
+    free(superb);
+    return st;
+}
+
+mct_status mct_syev_desc(mct_context *ctx, double *g, size_t n, double *w) {
+    mct_status st = MCT_OK;
+    lapack_int info = LAPACKE_dsyevd(LAPACK_ROW_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w);
+    MCT_CHECK(info != 0, MCT_ERR_LAPACK, "LAPACKE_dsyevd(%zu x %zu): info %d", n, n, (int)info);
+    /* ascending -> descending: reverse the values and the columns */
+    for (size_t c = 0; c < n / 2; c++) {
+        size_t d = n - 1 - c;
+        double t = w[c];
+        w[c] = w[d];
+        w[d] = t;
+        for (size_t r = 0; r < n; r++) {
+            t = g[r * n + c];
+            g[r * n + c] = g[r * n + d];
+            g[r * n + d] = t;
+        }
+    }
+cleanup:
+    return st;
+}
+
+void mct_sign_largest_positive(double *u, size_t m, size_t k) {
+    for (size_t c = 0; c < k; c++) {
+        size_t best = 0;
+        double bv = -1.0;
+        for (size_t r = 0; r < m; r++) {
+            double v = fabs(u[r * k + c]);
+            if (v > bv) {
+                bv = v;
+                best = r;
+            }
+        }
+        if (u[best * k + c] < 0)
+            for (size_t r = 0; r < m; r++) u[r * k + c] = -u[r * k + c];
+    }
+}

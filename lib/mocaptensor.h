@@ -1,0 +1,269 @@
+/*
+ * mocaptensor.h - the one public header of libmocaptensor.
+ *
+ * Tensor decomposition (N-mode SVD / HOSVD) and the core-substitution motion
+ * recognizer of Kalanov, Ohya, Ogata and Takada, with the tensor work running
+ * as OpenCL kernels (PoCL on the CPU, or any OpenCL device with fp64) and the
+ * SVDs and symmetric eigendecompositions in LAPACKE.
+ *
+ * Conventions (see README.md and docs/design.md):
+ *  - every numeric array is float64, C order (last index fastest), owned by
+ *    the caller; the library keeps no caller pointer after a call returns;
+ *  - the library owns its handles: mct_<object>_create / mct_<object>_destroy,
+ *    and destroy accepts NULL;
+ *  - every fallible call returns mct_status: MCT_OK (0) or a negative error.
+ *    mct_status_string() gives fixed text, mct_context_last_error() the
+ *    detail of the last failed call on that context (OpenCL codes, build logs);
+ *  - the library never prints and has no global state.
+ */
+#ifndef MOCAPTENSOR_H
+#define MOCAPTENSOR_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MCT_VERSION_MAJOR 0
+#define MCT_VERSION_MINOR 1
+#define MCT_VERSION_PATCH 0
+
+/** Largest tensor order the library accepts. */
+#define MCT_MAX_ORDER 8
+
+typedef enum mct_status {
+    MCT_OK = 0,
+    MCT_ERR_INVALID_ARG = -1, /* null pointer, zero size, bad mode, bad option   */
+    MCT_ERR_NOMEM = -2,       /* host or device allocation failed                */
+    MCT_ERR_OVERFLOW = -3,    /* a size product does not fit in size_t / memory  */
+    MCT_ERR_NO_DEVICE = -4,   /* no OpenCL platform/device matches the request   */
+    MCT_ERR_NO_FP64 = -5,     /* the chosen device has no cl_khr_fp64            */
+    MCT_ERR_BUILD = -6,       /* an OpenCL program failed to build (log in detail) */
+    MCT_ERR_OPENCL = -7,      /* any other OpenCL call failed (code in detail)   */
+    MCT_ERR_LAPACK = -8,      /* a LAPACKE routine reported failure              */
+    MCT_ERR_RANK = -9,        /* a requested rank is larger than the mode allows */
+    MCT_ERR_IO = -10          /* a kernel source folder could not be read        */
+} mct_status;
+
+/** Fixed text for a status; never NULL (unknown codes give "unknown status"). */
+const char *mct_status_string(mct_status s);
+
+/** "MAJOR.MINOR.PATCH" of the library that is linked. */
+const char *mct_version_string(void);
+
+/* ------------------------------------------------------------------------ */
+/* Context: OpenCL platform, device, queue, built programs, last error.      */
+/* ------------------------------------------------------------------------ */
+
+typedef struct mct_context mct_context;
+
+typedef struct mct_context_options {
+    /* Substrings (case-insensitive) that the platform name and the device
+     * name must contain; NULL or "" accepts any. They override the
+     * environment variable MCT_DEVICE ("platform:device" or "device"). */
+    const char *platform;
+    const char *device;
+    /* Folder with the .cl sources to use instead of the embedded ones; NULL
+     * uses the environment variable MCT_KERNEL_DIR, or the embedded sources. */
+    const char *kernel_dir;
+} mct_context_options;
+
+/** Options with every field at its default (all NULL). */
+mct_context_options mct_context_options_default(void);
+
+/**
+ * Create a context on the first OpenCL device with fp64 that matches the
+ * options (or MCT_DEVICE). On failure *out is NULL and, when `detail` is not
+ * NULL, up to detail_size bytes of the reason are written there (a context
+ * that could not be created has no last error of its own).
+ */
+mct_status mct_context_create(const mct_context_options *opts, mct_context **out, char *detail,
+                              size_t detail_size);
+void mct_context_destroy(mct_context *ctx);
+
+/** Detail of the last failed call on ctx ("" after a success); never NULL. */
+const char *mct_context_last_error(const mct_context *ctx);
+
+typedef struct mct_device_info {
+    char platform[256];       /* platform name                  */
+    char device[256];         /* device name                    */
+    char version[256];        /* device's CL_DEVICE_VERSION      */
+    char driver[256];         /* CL_DRIVER_VERSION               */
+    unsigned compute_units;   /* CL_DEVICE_MAX_COMPUTE_UNITS     */
+    size_t global_mem_bytes;  /* CL_DEVICE_GLOBAL_MEM_SIZE       */
+    int is_cpu;               /* 1 for a CPU device, 0 otherwise */
+} mct_device_info;
+
+mct_status mct_context_device_info(const mct_context *ctx, mct_device_info *info);
+
+/**
+ * List every OpenCL device of every platform (for `mocaptensor info`):
+ * writes up to `cap` entries to `infos` (which may be NULL when cap is 0)
+ * and the total number to *count. Devices without fp64 are listed too.
+ */
+mct_status mct_list_devices(mct_device_info *infos, size_t cap, size_t *count);
+
+/* ------------------------------------------------------------------------ */
+/* Tensor operations (float64, C order, order 1..MCT_MAX_ORDER).             */
+/* ------------------------------------------------------------------------ */
+
+typedef enum mct_unfold_order {
+    /* NumPy / TensorLy: np.moveaxis(x, n, 0).reshape(x.shape[n], -1); the
+     * remaining modes in increasing order, the last fastest. */
+    MCT_UNFOLD_NUMPY = 0,
+    /* De Lathauwer et al. (2000) and the seed paper's Fig. 1: A_(n) is
+     * I_n x (I_{n+1} ... I_N I_1 ... I_{n-1}), the cyclic successor of n
+     * slowest and its predecessor fastest. */
+    MCT_UNFOLD_CYCLIC = 1
+} mct_unfold_order;
+
+/** Number of elements of a shape; MCT_ERR_OVERFLOW if it does not fit. */
+mct_status mct_shape_size(const size_t *shape, size_t order, size_t *size);
+
+/** out (shape[mode] x size/shape[mode]) = the mode-`mode` unfolding of x. */
+mct_status mct_unfold(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                      size_t mode, mct_unfold_order uorder, double *out);
+
+/** Inverse of mct_unfold: x (shape) from its unfolding `mat`. */
+mct_status mct_fold(mct_context *ctx, const double *mat, const size_t *shape, size_t order,
+                    size_t mode, mct_unfold_order uorder, double *x);
+
+/**
+ * Mode-n product y = x x_n U. U is rows x shape[mode] (C order) when
+ * transpose is 0, and shape[mode] x rows when transpose is 1 (then y =
+ * x x_n U^T, rows being U's column count). y has x's shape with
+ * shape[mode] replaced by `rows`.
+ */
+mct_status mct_mode_dot(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                        size_t mode, const double *u, size_t rows, int transpose, double *y);
+
+/**
+ * Multi-mode product y = x x_{modes[0]} U_0 x_{modes[1]} U_1 ... with the
+ * same transpose flag for every factor; `rows[k]` is the new size of mode
+ * modes[k]. Modes must be distinct. Intermediates stay on the device.
+ * out_shape (order entries) receives y's shape when not NULL.
+ */
+mct_status mct_multi_mode_dot(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                              const size_t *modes, size_t nfactors, const double *const *u,
+                              const size_t *rows, int transpose, double *y, size_t *out_shape);
+
+/** gram (shape[mode] x shape[mode]) = X_(n) X_(n)^T (independent of the unfolding order). */
+mct_status mct_unfolding_gram(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                              size_t mode, double *gram);
+
+/**
+ * Inner products of all mode-n fibres: with F = size/shape[mode] fibres
+ * x[i_1..:..i_N] numbered in C order of the remaining indices, out (F x F)
+ * holds <fibre_p, fibre_q> = (X_(n)^T X_(n))[p, q] in NumPy unfolding order.
+ */
+mct_status mct_fibre_gram(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                          size_t mode, double *out);
+
+/* ------------------------------------------------------------------------ */
+/* N-mode SVD (HOSVD).                                                        */
+/* ------------------------------------------------------------------------ */
+
+typedef enum mct_factor_method {
+    MCT_FACTOR_AUTO = 0, /* Gram when the unfolding is wide (J >= 4 I), else SVD */
+    MCT_FACTOR_GRAM = 1, /* eigenvectors of X_(n) X_(n)^T (LAPACKE_dsyevd)      */
+    MCT_FACTOR_SVD = 2   /* thin SVD of X_(n) (LAPACKE_dgesdd)                   */
+} mct_factor_method;
+
+typedef struct mct_hosvd_options {
+    /* Per-mode ranks (order entries) or NULL. A 0 entry, or NULL, means
+     * "numerical rank": singular values above tol * sigma_1 when tol > 0,
+     * else above max(I_n, J_n) * DBL_EPSILON * sigma_1 (SVD route) or
+     * sqrt(I_n * DBL_EPSILON) * sigma_1 (Gram route, which cannot resolve
+     * smaller values). A rank larger than min(I_n, J_n) is MCT_ERR_RANK. */
+    const size_t *rank;
+    double tol;
+    mct_factor_method method;
+} mct_hosvd_options;
+
+mct_hosvd_options mct_hosvd_options_default(void);
+
+typedef struct mct_hosvd mct_hosvd;
+
+/**
+ * HOSVD of x: U_n = leading left singular vectors of X_(n), thin (shape[n] x
+ * rank[n]); core Z = x x_1 U_1^T ... x_N U_N^T. Column signs: the entry of
+ * largest magnitude of every factor column is positive (ties: the first).
+ */
+mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                             const mct_hosvd_options *opts, mct_hosvd **out);
+void mct_hosvd_destroy(mct_hosvd *h);
+
+size_t mct_hosvd_order(const mct_hosvd *h);
+/** rank (order entries) receives the core's shape. */
+void mct_hosvd_ranks(const mct_hosvd *h, size_t *rank);
+/** Copy the core (prod(rank) values). */
+mct_status mct_hosvd_core(const mct_hosvd *h, double *core);
+/** Copy factor n (shape[n] x rank[n], C order). */
+mct_status mct_hosvd_factor(const mct_hosvd *h, size_t mode, double *u);
+/** Copy the singular values of X_(n), all min(I_n, J_n) of them, descending. */
+mct_status mct_hosvd_singular_values(const mct_hosvd *h, size_t mode, double *s, size_t *count);
+/** x_hat = Z x_1 U_1 ... x_N U_N (the tensor's shape). */
+mct_status mct_hosvd_reconstruct(mct_context *ctx, const mct_hosvd *h, double *x_hat);
+
+/* ------------------------------------------------------------------------ */
+/* The paper's recognizer (core substitution), see docs/design.md.           */
+/* ------------------------------------------------------------------------ */
+
+typedef enum mct_criterion {
+    MCT_CRITERION_RELATIVE = 0, /* sum |(Z - Z_new) / Z| over entries with |Z| > floor */
+    MCT_CRITERION_FROBENIUS = 1 /* ||Z - Z_new||_F / ||Z||_F                             */
+} mct_criterion;
+
+typedef enum mct_path {
+    MCT_PATH_FAST = 0,   /* compressed exact recomputation, batched on the device */
+    MCT_PATH_LITERAL = 1 /* a full HOSVD of every substituted tensor (reference)  */
+} mct_path;
+
+typedef struct mct_recognizer_options {
+    mct_criterion criterion;
+    mct_path path;
+    /* Relative criterion: entries with |Z| <= floor * max|Z| are left out
+     * of the sum (they would divide by about zero). Default 1e-12. */
+    double floor;
+    /* Singular values of each unfolding below tol * sigma_1 are dropped
+     * from the database's ranks (numerical rank). Default 1e-10. */
+    double rank_tol;
+} mct_recognizer_options;
+
+mct_recognizer_options mct_recognizer_options_default(void);
+
+typedef struct mct_recognizer mct_recognizer;
+
+/** Build a recognizer from the database D (M x N x T); D is copied. */
+mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
+                                 const mct_recognizer_options *opts, mct_recognizer **out);
+void mct_recognizer_destroy(mct_recognizer *r);
+
+/** The database core's shape (3 entries). */
+void mct_recognizer_ranks(const mct_recognizer *r, size_t *rank);
+
+/**
+ * Score Q queries (Q x T): scores (Q x M x N) receives E_ij for every query,
+ * best (Q x 2, may be NULL) the argmin (i*, j*) of each; ties go to the
+ * smallest flat index i * N + j.
+ */
+mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, double *scores,
+                         size_t *best);
+
+/**
+ * Leave-one-subject-out on D (M x N x T): for each subject p, a recognizer
+ * built from the other M - 1 subjects is queried with p's N motions.
+ * confusion (N x N, may be NULL) counts true action (row) against predicted
+ * action (column); predicted (M x N x 2, may be NULL) receives (i*, j*) of
+ * each query, i* numbered among all M subjects. Needs M >= 2.
+ */
+mct_status mct_leave_one_subject_out(mct_context *ctx, const double *d, size_t m, size_t n,
+                                     size_t t, const mct_recognizer_options *opts,
+                                     double *accuracy, size_t *confusion, size_t *predicted);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* MOCAPTENSOR_H */

@@ -1,0 +1,2 @@
+/* recognize.c - the paper's recognizer (filled in next). */
+#include "internal.h"

@@ -1,0 +1,7 @@
+set(MCT_C_TESTS tensor)
+foreach(t ${MCT_C_TESTS})
+  add_executable(test_${t} test_${t}.c)
+  target_link_libraries(test_${t} PRIVATE mocaptensor_static)
+  add_test(NAME c_${t} COMMAND test_${t})
+  set_tests_properties(c_${t} PROPERTIES ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
+endforeach()
