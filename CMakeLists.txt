@@ -20,6 +20,8 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 find_package(Threads REQUIRED)
+# OpenMP spreads the per-candidate LAPACK calls of the fast recognizer over the cores.
+find_package(OpenMP COMPONENTS C)
 
 # ---- kernel sources embedded at build time -------------------------------
 set(MCT_KERNELS common unfold contract candidates)
@@ -44,6 +46,9 @@ target_include_directories(mct_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
 target_compile_definitions(mct_objects PRIVATE CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(mct_objects PUBLIC OpenCL::OpenCL PkgConfig::LAPACKE PkgConfig::OPENBLAS
                                          Threads::Threads m)
+if(OpenMP_C_FOUND)
+  target_link_libraries(mct_objects PUBLIC OpenMP::OpenMP_C)
+endif()
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(mct_objects PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 endif()
@@ -54,6 +59,9 @@ foreach(t mocaptensor mocaptensor_static)
   target_include_directories(${t} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
   target_link_libraries(${t} PUBLIC OpenCL::OpenCL PkgConfig::LAPACKE PkgConfig::OPENBLAS
                                     Threads::Threads m)
+  if(OpenMP_C_FOUND)
+    target_link_libraries(${t} PUBLIC OpenMP::OpenMP_C)
+  endif()
 endforeach()
 set_target_properties(mocaptensor_static PROPERTIES OUTPUT_NAME mocaptensor)
 set_target_properties(mocaptensor PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)

@@ -1,1 +1,76 @@
-/* candidates.cl - placeholder filled by the recognizer */
+/* candidates.cl - the M*N (times Q queries) candidate cores of the fast recognizer, batched.
+ *
+ * Problem p = q * K + k (query q, substituted cell k = i*N + j of K = M*N).
+ * In the (r3 + 1)-dimensional basis [U3, rho/beta] of the database's T-mode span
+ * plus the query's residual, the substituted tensor is Y_p (M x N x R, R = r3 + 1):
+ *   Y_p[i, j, c] = C0[(i*N + j), c]  (c < r3, cell != k),  0 (c = r3, cell != k),
+ *   Y_p[i, j, :] = cq[q, :]          (cell == k; cq[q, r3] = beta).
+ * Its core is Z_p = Y_p x1 U1t_p x2 U2t_p x3 Pt_p with the per-problem factors
+ * (already sign-aligned and transposed: U1t r1 x M, U2t r2 x N, Pt r3 x R) that
+ * the host got from LAPACK. Three batched products and one comparison, each a
+ * single launch over every problem of the batch.
+ */
+
+/* T1[p, a, j, c] = sum_i U1t[p, a, i] Y_p[i, j, c]; range (R, r1*N, P) */
+__kernel void candidates_mode1(__global const real *C0, __global const real *cq,
+                               __global const real *U1t, __global real *T1, idx_t M, idx_t N,
+                               idx_t r3, idx_t R, idx_t r1, idx_t K, idx_t P) {
+    idx_t c = get_global_id(0), aj = get_global_id(1), p = get_global_id(2);
+    if (c >= R || aj >= r1 * N || p >= P) return;
+    idx_t a = aj / N, j = aj % N, k = p % K, q = p / K;
+    __global const real *u = U1t + (p * r1 + a) * M;
+    real s = 0.0;
+    for (idx_t i = 0; i < M; i++) {
+        idx_t cell = i * N + j;
+        real y = cell == k ? cq[q * R + c] : (c < r3 ? C0[cell * r3 + c] : 0.0);
+        s = fma(u[i], y, s);
+    }
+    T1[((p * r1 + a) * N + j) * R + c] = s;
+}
+
+/* T2[p, a, b, c] = sum_j U2t[p, b, j] T1[p, a, j, c]; range (R, r1*r2, P) */
+__kernel void candidates_mode2(__global const real *T1, __global const real *U2t,
+                               __global real *T2, idx_t N, idx_t R, idx_t r1, idx_t r2, idx_t P) {
+    idx_t c = get_global_id(0), ab = get_global_id(1), p = get_global_id(2);
+    if (c >= R || ab >= r1 * r2 || p >= P) return;
+    idx_t a = ab / r2, b = ab % r2;
+    __global const real *u = U2t + (p * r2 + b) * N;
+    __global const real *t = T1 + (p * r1 + a) * N * R + c;
+    real s = 0.0;
+    for (idx_t j = 0; j < N; j++) s = fma(u[j], t[j * R], s);
+    T2[((p * r1 + a) * r2 + b) * R + c] = s;
+}
+
+/* Z[p, ab, c] = sum_c' T2[p, ab, c'] Pt[p, c, c']; range (r3, r1*r2, P) */
+__kernel void candidates_mode3(__global const real *T2, __global const real *Pt,
+                               __global real *Z, idx_t R, idx_t r12, idx_t r3, idx_t P) {
+    idx_t c = get_global_id(0), ab = get_global_id(1), p = get_global_id(2);
+    if (c >= r3 || ab >= r12 || p >= P) return;
+    __global const real *t = T2 + (p * r12 + ab) * R;
+    __global const real *w = Pt + (p * r3 + c) * R;
+    real s = 0.0;
+    for (idx_t k = 0; k < R; k++) s = fma(t[k], w[k], s);
+    Z[(p * r12 + ab) * r3 + c] = s;
+}
+
+/* E[p] = sum_e |Z0[e] - Z[p, e]| * inv[e]  (relative: inv = 1/|Z0| or 0 below the floor)
+ *      = sqrt(sum_e (Z0[e] - Z[p, e])^2) * inv[0]  (frobenius: inv[0] = 1/||Z0||_F)
+ * one work-item per problem, a fixed summation order. */
+__kernel void candidates_compare(__global const real *Z0, __global const real *inv,
+                                 __global const real *Z, __global real *E, idx_t L, int frobenius,
+                                 idx_t P) {
+    idx_t p = get_global_id(0);
+    if (p >= P) return;
+    __global const real *z = Z + p * L;
+    real s = 0.0;
+    if (frobenius) {
+        for (idx_t e = 0; e < L; e++) {
+            real d = Z0[e] - z[e];
+            s = fma(d, d, s);
+        }
+        s = sqrt(s) * inv[0];
+    } else {
+        for (idx_t e = 0; e < L; e++) s = fma(fabs(Z0[e] - z[e]), inv[e], s);
+    }
+    E[p] = s;
+}

@@ -1,2 +1,568 @@
-/* recognize.c - the paper's recognizer (filled in next). */
+/* recognize.c - the paper's recognizer: core substitution over all M*N cells.
+ *
+ * For a query d and every cell (i, j), the database D (M x N x T) with D_ij
+ * replaced by d is decomposed again and its core Z' compared with the
+ * database's core Z. docs/design.md gives the derivation; in short:
+ *
+ *  literal  a full HOSVD (LAPACK SVD of each unfolding) of every substituted
+ *           tensor: O(M N T (M N)) per candidate. The reference.
+ *  fast     the columns of every substituted tensor lie in span(U3) + span(d).
+ *           With Q = [U3, rho/beta] (rho = d - U3 U3^T d, beta = |rho|), the
+ *           substituted tensor is exactly Y x3 Q with Y the M x N x (r3+1)
+ *           coordinate tensor, and the HOSVD of Y gives the HOSVD of the
+ *           substituted tensor (U3' = Q P). So only U3^T d touches length T
+ *           (one matrix product for a batch of queries); every candidate is
+ *           three small SVDs (LAPACK, in parallel over candidates) and three
+ *           batched OpenCL products plus a batched comparison. Nothing is
+ *           squared (no Gram matrices), so small singular values keep the
+ *           accuracy of the literal path.
+ *
+ * Well-definedness (each has a test in tests/c/test_recognize.c):
+ *  - ranks: the database's numerical ranks (rank_tol); the T-mode basis is thin,
+ *    r3 <= min(T, M*N), never padded; every candidate is truncated to the same
+ *    ranks, so Z and Z' have one shape;
+ *  - signs: each column of a candidate's factors is flipped to agree with the
+ *    database's column (sign of their inner product; kept when it is 0);
+ *  - relative criterion: entries with |Z| <= floor * max|Z| are left out;
+ *    frobenius: ||Z - Z'||_F / ||Z||_F. An all-zero database is rejected.
+ */
 #include "internal.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+struct mct_recognizer {
+    mct_context *ctx;
+    size_t m, n, t, k;
+    mct_recognizer_options o;
+    size_t r[3];
+    double *d;   /* K x T, the database (literal path) */
+    double *u1;  /* M x r1 */
+    double *u2;  /* N x r2 */
+    double *u3;  /* T x r3 */
+    double *c0;  /* K x r3: c0[k, c] = <D_k, u3_c> */
+    double *z;   /* r1 x r2 x r3 */
+    double *inv; /* r1*r2*r3 weights of the relative criterion, or 1/||Z||_F */
+    cl_mem u3t;  /* r3 x T on the device */
+    cl_mem c0b, zb, invb;
+};
+
+mct_recognizer_options mct_recognizer_options_default(void) {
+    mct_recognizer_options o = {MCT_CRITERION_RELATIVE, MCT_PATH_FAST, 1e-12, 1e-10};
+    return o;
+}
+
+void mct_recognizer_destroy(mct_recognizer *r) {
+    if (!r) return;
+    free(r->d);
+    free(r->u1);
+    free(r->u2);
+    free(r->u3);
+    free(r->c0);
+    free(r->z);
+    free(r->inv);
+    if (r->u3t) clReleaseMemObject(r->u3t);
+    if (r->c0b) clReleaseMemObject(r->c0b);
+    if (r->zb) clReleaseMemObject(r->zb);
+    if (r->invb) clReleaseMemObject(r->invb);
+    free(r);
+}
+
+void mct_recognizer_ranks(const mct_recognizer *r, size_t *rank) {
+    if (r && rank) memcpy(rank, r->r, sizeof r->r);
+}
+
+static mct_status check_options(mct_context *ctx, const mct_recognizer_options *o) {
+    if (o->criterion != MCT_CRITERION_RELATIVE && o->criterion != MCT_CRITERION_FROBENIUS)
+        return mct_fail(ctx, MCT_ERR_INVALID_ARG, "recognizer: unknown criterion %d",
+                        (int)o->criterion);
+    if (o->path != MCT_PATH_FAST && o->path != MCT_PATH_LITERAL)
+        return mct_fail(ctx, MCT_ERR_INVALID_ARG, "recognizer: unknown path %d", (int)o->path);
+    if (!(o->floor >= 0 && o->floor < 1))
+        return mct_fail(ctx, MCT_ERR_INVALID_ARG, "recognizer: floor %g is not in [0, 1)",
+                        o->floor);
+    if (!(o->rank_tol >= 0 && o->rank_tol < 1))
+        return mct_fail(ctx, MCT_ERR_INVALID_ARG, "recognizer: rank_tol %g is not in [0, 1)",
+                        o->rank_tol);
+    return MCT_OK;
+}
+
+mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
+                                 const mct_recognizer_options *opts, mct_recognizer **out) {
+    if (!ctx) return MCT_ERR_INVALID_ARG;
+    mct_clear_error(ctx);
+    mct_status st = MCT_OK;
+    mct_recognizer *r = NULL;
+    mct_hosvd *h = NULL;
+    double *u3t = NULL;
+    const size_t shape[3] = {m, n, t};
+    size_t total;
+    MCT_CHECK(!out, MCT_ERR_INVALID_ARG, "mct_recognizer_create: out is NULL");
+    *out = NULL;
+    MCT_CHECK(!d, MCT_ERR_INVALID_ARG, "mct_recognizer_create: D is NULL");
+    MCT_TRY(mct_check_shape(ctx, shape, 3, &total, "mct_recognizer_create: D (M x N x T)"));
+    mct_recognizer_options o = opts ? *opts : mct_recognizer_options_default();
+    MCT_TRY(check_options(ctx, &o));
+    double dmax = 0;
+    for (size_t e = 0; e < total; e++) {
+        MCT_CHECK(!isfinite(d[e]), MCT_ERR_INVALID_ARG,
+                  "mct_recognizer_create: D[%zu, %zu, %zu] is not finite", e / (n * t),
+                  (e / t) % n, e % t);
+        if (fabs(d[e]) > dmax) dmax = fabs(d[e]);
+    }
+    MCT_CHECK(dmax == 0, MCT_ERR_INVALID_ARG,
+              "mct_recognizer_create: D (%zu x %zu x %zu) is all zeros: its core is empty", m, n,
+              t);
+    r = calloc(1, sizeof *r);
+    MCT_CHECK(!r, MCT_ERR_NOMEM, "mct_recognizer_create: calloc failed");
+    r->ctx = ctx;
+    r->m = m;
+    r->n = n;
+    r->t = t;
+    r->k = m * n;
+    r->o = o;
+    r->d = malloc(total * sizeof(double));
+    MCT_CHECK(!r->d, MCT_ERR_NOMEM, "mct_recognizer_create: malloc of D failed");
+    memcpy(r->d, d, total * sizeof(double));
+
+    mct_hosvd_options ho = mct_hosvd_options_default();
+    ho.method = MCT_FACTOR_SVD;
+    ho.tol = o.rank_tol > 0 ? o.rank_tol : 0;
+    MCT_TRY(mct_hosvd_compute(ctx, d, shape, 3, &ho, &h));
+    mct_hosvd_ranks(h, r->r);
+    size_t r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], L = r1 * r2 * r3;
+    r->u1 = malloc(m * r1 * sizeof(double));
+    r->u2 = malloc(n * r2 * sizeof(double));
+    r->u3 = malloc(t * r3 * sizeof(double));
+    r->z = malloc(L * sizeof(double));
+    r->inv = malloc(L * sizeof(double));
+    r->c0 = malloc(r->k * r3 * sizeof(double));
+    u3t = malloc(t * r3 * sizeof(double));
+    MCT_CHECK(!r->u1 || !r->u2 || !r->u3 || !r->z || !r->inv || !r->c0 || !u3t, MCT_ERR_NOMEM,
+              "mct_recognizer_create: malloc failed");
+    MCT_TRY(mct_hosvd_factor(h, 0, r->u1));
+    MCT_TRY(mct_hosvd_factor(h, 1, r->u2));
+    MCT_TRY(mct_hosvd_factor(h, 2, r->u3));
+    MCT_TRY(mct_hosvd_core(h, r->z));
+    double zmax = 0, zf = 0;
+    for (size_t e = 0; e < L; e++) {
+        if (fabs(r->z[e]) > zmax) zmax = fabs(r->z[e]);
+        zf += r->z[e] * r->z[e];
+    }
+    if (o.criterion == MCT_CRITERION_FROBENIUS) {
+        r->inv[0] = 1.0 / sqrt(zf);
+    } else {
+        for (size_t e = 0; e < L; e++)
+            r->inv[e] = fabs(r->z[e]) > o.floor * zmax ? 1.0 / fabs(r->z[e]) : 0.0;
+    }
+    for (size_t c = 0; c < r3; c++)
+        for (size_t s = 0; s < t; s++) u3t[c * t + s] = r->u3[s * r3 + c];
+    /* C0 = D x3 U3^T: rows of D against rows of U3^T, on the device */
+    cl_mem db = NULL;
+    MCT_TRY(mct_buffer(ctx, total * sizeof(double), d, &db));
+    st = mct_buffer(ctx, t * r3 * sizeof(double), u3t, &r->u3t);
+    if (st == MCT_OK) st = mct_buffer(ctx, r->k * r3 * sizeof(double), NULL, &r->c0b);
+    if (st == MCT_OK)
+        st = mct_dev_contract_nt(ctx, db, r->k, 0, r->u3t, r3, 0, t, 1, 0, r->c0b, r3);
+    if (st == MCT_OK) st = mct_read(ctx, r->c0b, r->k * r3 * sizeof(double), r->c0);
+    clReleaseMemObject(db);
+    if (st != MCT_OK) goto cleanup;
+    MCT_TRY(mct_buffer(ctx, L * sizeof(double), r->z, &r->zb));
+    MCT_TRY(mct_buffer(ctx, L * sizeof(double), r->inv, &r->invb));
+    *out = r;
+    r = NULL;
+cleanup:
+    free(u3t);
+    mct_hosvd_destroy(h);
+    mct_recognizer_destroy(r);
+    return st;
+}
+
+/* ---- shared by both paths ------------------------------------------------ */
+
+/* cols of the row-major rows x cols matrix `a`; for factor column c of the new
+ * decomposition (new: rows x kn), the sign that aligns it with old[:, c]. */
+static double align_sign(const double *old, size_t ko, const double *nw, size_t kn, size_t rows,
+                         size_t c) {
+    double s = 0;
+    for (size_t i = 0; i < rows; i++) s += old[i * ko + c] * nw[i * kn + c];
+    return s < 0 ? -1.0 : 1.0;
+}
+
+static double compare_host(const mct_recognizer *r, const double *zn) {
+    size_t L = r->r[0] * r->r[1] * r->r[2];
+    double s = 0;
+    if (r->o.criterion == MCT_CRITERION_FROBENIUS) {
+        for (size_t e = 0; e < L; e++) s += (r->z[e] - zn[e]) * (r->z[e] - zn[e]);
+        return sqrt(s) * r->inv[0];
+    }
+    for (size_t e = 0; e < L; e++) s += fabs(r->z[e] - zn[e]) * r->inv[e];
+    return s;
+}
+
+/* ---- literal path ------------------------------------------------------- */
+
+static mct_status literal_query(mct_recognizer *r, const double *q, double *scores) {
+    mct_context *ctx = r->ctx;
+    mct_status st = MCT_OK;
+    size_t K = r->k, T = r->t, L = r->r[0] * r->r[1] * r->r[2];
+    const size_t shape[3] = {r->m, r->n, r->t};
+    const size_t dims[3] = {r->m, r->n, r->t};
+    double *dp = malloc(K * T * sizeof(double)), *zn = malloc(L * sizeof(double));
+    double *f[3] = {NULL, NULL, NULL};
+    const double *old[3] = {r->u1, r->u2, r->u3};
+    mct_hosvd *h = NULL;
+    MCT_CHECK(!dp || !zn, MCT_ERR_NOMEM, "literal path: malloc failed");
+    for (int n = 0; n < 3; n++) {
+        f[n] = malloc(dims[n] * r->r[n] * sizeof(double));
+        MCT_CHECK(!f[n], MCT_ERR_NOMEM, "literal path: malloc failed");
+    }
+    mct_hosvd_options ho = mct_hosvd_options_default();
+    ho.method = MCT_FACTOR_SVD;
+    ho.rank = r->r;
+    for (size_t k = 0; k < K; k++) {
+        memcpy(dp, r->d, K * T * sizeof(double));
+        memcpy(dp + k * T, q, T * sizeof(double));
+        MCT_TRY(mct_hosvd_compute(ctx, dp, shape, 3, &ho, &h));
+        MCT_TRY(mct_hosvd_core(h, zn));
+        double *sign[3] = {NULL, NULL, NULL};
+        for (int n = 0; n < 3; n++) {
+            MCT_TRY(mct_hosvd_factor(h, (size_t)n, f[n]));
+            sign[n] = malloc(r->r[n] * sizeof(double));
+            MCT_CHECK(!sign[n], MCT_ERR_NOMEM, "literal path: malloc failed");
+            for (size_t c = 0; c < r->r[n]; c++)
+                sign[n][c] = align_sign(old[n], r->r[n], f[n], r->r[n], dims[n], c);
+        }
+        for (size_t a = 0, e = 0; a < r->r[0]; a++)
+            for (size_t b = 0; b < r->r[1]; b++)
+                for (size_t c = 0; c < r->r[2]; c++, e++) zn[e] *= sign[0][a] * sign[1][b] * sign[2][c];
+        for (int n = 0; n < 3; n++) free(sign[n]);
+        scores[k] = compare_host(r, zn);
+        mct_hosvd_destroy(h);
+        h = NULL;
+    }
+cleanup:
+    mct_hosvd_destroy(h);
+    free(dp);
+    free(zn);
+    for (int n = 0; n < 3; n++) free(f[n]);
+    return st;
+}
+
+/* ---- fast path ------------------------------------------------------------ */
+
+/* Per problem (query q, cell k): the three SVDs of the coordinate tensor Y and the aligned,
+ * transposed factors U1t (r1 x M), U2t (r2 x N), Pt (r3 x R). Scratch is per thread. */
+typedef struct {
+    double *y, *y2, *u, *s, *vt, *big;
+} scratch;
+
+static mct_status candidate_factors(const mct_recognizer *r, const double *cq, size_t k,
+                                    double *u1t, double *u2t, double *pt, scratch *w,
+                                    char *err, size_t errsz) {
+    size_t M = r->m, N = r->n, K = r->k, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
+    double *y = w->y;
+    for (size_t cell = 0; cell < K; cell++) {
+        if (cell == k) {
+            memcpy(y + cell * R, cq, R * sizeof(double));
+        } else {
+            memcpy(y + cell * R, r->c0 + cell * r3, r3 * sizeof(double));
+            y[cell * R + r3] = 0.0;
+        }
+    }
+    /* LAPACK errors go to err, not to the shared context: this runs in threads */
+    mct_status st = MCT_OK;
+    /* mode 1: Y viewed as M x (N R) */
+    size_t nr = N * R, k1 = M < nr ? M : nr;
+    memcpy(w->y2, y, K * R * sizeof(double));
+    st = mct_svd(NULL, w->y2, M, nr, w->u, w->s, w->big);
+    if (st != MCT_OK) goto fail;
+    for (size_t a = 0; a < r1; a++) {
+        double sg = a < k1 ? align_sign(r->u1, r1, w->u, k1, M, a) : 0.0;
+        for (size_t i = 0; i < M; i++) u1t[a * M + i] = a < k1 ? sg * w->u[i * k1 + a] : 0.0;
+    }
+    /* mode 2: N x (M R), numpy order */
+    size_t mr = M * R, k2 = N < mr ? N : mr;
+    for (size_t i = 0; i < M; i++)
+        for (size_t j = 0; j < N; j++)
+            memcpy(w->y2 + j * mr + i * R, y + (i * N + j) * R, R * sizeof(double));
+    st = mct_svd(NULL, w->y2, N, mr, w->u, w->s, w->big);
+    if (st != MCT_OK) goto fail;
+    for (size_t b = 0; b < r2; b++) {
+        double sg = b < k2 ? align_sign(r->u2, r2, w->u, k2, N, b) : 0.0;
+        for (size_t j = 0; j < N; j++) u2t[b * N + j] = b < k2 ? sg * w->u[j * k2 + b] : 0.0;
+    }
+    /* mode 3: the R x K unfolding's left vectors are the right vectors of Y as K x R */
+    size_t k3 = K < R ? K : R;
+    memcpy(w->y2, y, K * R * sizeof(double));
+    st = mct_svd(NULL, w->y2, K, R, w->big, w->s, w->vt);
+    if (st != MCT_OK) goto fail;
+    for (size_t c = 0; c < r3; c++) {
+        /* <u3_c, U3' e_c> = P[c, c] = vt[c, c] because U3^T Q = [I 0] */
+        double sg = c < k3 ? (w->vt[c * R + c] < 0 ? -1.0 : 1.0) : 0.0;
+        for (size_t e = 0; e < R; e++) pt[c * R + e] = c < k3 ? sg * w->vt[c * R + e] : 0.0;
+    }
+    return MCT_OK;
+fail:
+    snprintf(err, errsz, "LAPACK SVD failed for candidate %zu", k);
+    return st;
+}
+
+static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq, double *scores) {
+    mct_context *ctx = r->ctx;
+    mct_status st = MCT_OK;
+    size_t M = r->m, N = r->n, T = r->t, K = r->k;
+    size_t r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1, L = r1 * r2 * r3;
+    size_t P = nq * K;
+    cl_mem qb = NULL, pb = NULL, cqb = NULL, u1b = NULL, u2b = NULL, ptb = NULL, t1b = NULL,
+           t2b = NULL, zb = NULL, eb = NULL;
+    double *proj = malloc(nq * r3 * sizeof(double)), *cq = malloc(nq * R * sizeof(double));
+    double *u1t = malloc(P * r1 * M * sizeof(double)), *u2t = malloc(P * r2 * N * sizeof(double));
+    double *pt = malloc(P * r3 * R * sizeof(double));
+    MCT_CHECK(!proj || !cq || !u1t || !u2t || !pt, MCT_ERR_NOMEM,
+              "mct_recognize: malloc for %zu candidates failed", P);
+    /* the one pass over length T: U3^T d for every query, one device product */
+    MCT_TRY(mct_buffer(ctx, nq * T * sizeof(double), queries, &qb));
+    MCT_TRY(mct_buffer(ctx, nq * r3 * sizeof(double), NULL, &pb));
+    MCT_TRY(mct_dev_contract_nt(ctx, qb, nq, 0, r->u3t, r3, 0, T, 1, 0, pb, r3));
+    MCT_TRY(mct_read(ctx, pb, nq * r3 * sizeof(double), proj));
+    for (size_t q = 0; q < nq; q++) {
+        const double *d = queries + q * T;
+        double *c = cq + q * R;
+        double dd = 0, cc = 0;
+        for (size_t s = 0; s < T; s++) dd += d[s] * d[s];
+        for (size_t e = 0; e < r3; e++) {
+            c[e] = proj[q * r3 + e];
+            cc += c[e] * c[e];
+        }
+        double b2 = dd - cc;
+        if (b2 < 1e-4 * dd) {
+            /* d almost in span(U3): beta by cancellation would lose its digits, so form
+             * rho = d - U3 c explicitly, with one re-orthogonalization (CGS2) */
+            double *rho = malloc((T + r3) * sizeof(double)), *c2 = rho + T;
+            MCT_CHECK(!rho, MCT_ERR_NOMEM, "mct_recognize: malloc failed");
+            for (size_t s = 0; s < T; s++) {
+                double v = d[s];
+                for (size_t e = 0; e < r3; e++) v -= r->u3[s * r3 + e] * c[e];
+                rho[s] = v;
+            }
+            for (size_t e = 0; e < r3; e++) c2[e] = 0;
+            for (size_t s = 0; s < T; s++)
+                for (size_t e = 0; e < r3; e++) c2[e] += r->u3[s * r3 + e] * rho[s];
+            for (size_t s = 0; s < T; s++)
+                for (size_t e = 0; e < r3; e++) rho[s] -= r->u3[s * r3 + e] * c2[e];
+            for (size_t e = 0; e < r3; e++) c[e] += c2[e];
+            double bb = 0;
+            for (size_t s = 0; s < T; s++) bb += rho[s] * rho[s];
+            free(rho);
+            c[r3] = sqrt(bb);
+        } else {
+            c[r3] = sqrt(b2);
+        }
+    }
+    /* every candidate's three SVDs, in parallel over candidates */
+    {
+        size_t ysz = K * R, usz = K * R + M * M + N * N;
+        int failed = 0;
+        char err[256] = "";
+#pragma omp parallel
+        {
+            scratch w;
+            w.y = malloc(ysz * sizeof(double));
+            w.y2 = malloc(ysz * sizeof(double));
+            w.u = malloc(usz * sizeof(double));
+            w.s = malloc((K + M + N + R) * sizeof(double));
+            w.vt = malloc(R * R * sizeof(double));
+            w.big = malloc(usz * sizeof(double));
+            int ok = w.y && w.y2 && w.u && w.s && w.vt && w.big;
+#pragma omp for schedule(dynamic, 4)
+            for (long p = 0; p < (long)P; p++) {
+                if (!ok || failed) continue;
+                size_t q = (size_t)p / K, k = (size_t)p % K;
+                char e2[256];
+                if (candidate_factors(r, cq + q * R, k, u1t + p * r1 * M, u2t + p * r2 * N,
+                                      pt + p * r3 * R, &w, e2, sizeof e2) != MCT_OK) {
+#pragma omp critical
+                    {
+                        failed = 1;
+                        memcpy(err, e2, sizeof err);
+                    }
+                }
+            }
+            if (!ok) {
+#pragma omp critical
+                {
+                    failed = 2;
+                }
+            }
+            free(w.y);
+            free(w.y2);
+            free(w.u);
+            free(w.s);
+            free(w.vt);
+            free(w.big);
+        }
+        MCT_CHECK(failed == 2, MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
+        MCT_CHECK(failed == 1, MCT_ERR_LAPACK, "mct_recognize: %s", err);
+    }
+    /* the candidate cores and their comparison, batched on the device */
+    cl_kernel k1, k2, k3, k4;
+    MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_mode1", &k1));
+    MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_mode2", &k2));
+    MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_mode3", &k3));
+    MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_compare", &k4));
+    MCT_TRY(mct_buffer(ctx, nq * R * sizeof(double), cq, &cqb));
+    MCT_TRY(mct_buffer(ctx, P * r1 * M * sizeof(double), u1t, &u1b));
+    MCT_TRY(mct_buffer(ctx, P * r2 * N * sizeof(double), u2t, &u2b));
+    MCT_TRY(mct_buffer(ctx, P * r3 * R * sizeof(double), pt, &ptb));
+    MCT_TRY(mct_buffer(ctx, P * r1 * N * R * sizeof(double), NULL, &t1b));
+    MCT_TRY(mct_buffer(ctx, P * r1 * r2 * R * sizeof(double), NULL, &t2b));
+    MCT_TRY(mct_buffer(ctx, P * L * sizeof(double), NULL, &zb));
+    MCT_TRY(mct_buffer(ctx, P * sizeof(double), NULL, &eb));
+    {
+        cl_ulong uM = M, uN = N, ur3 = r3, uR = R, ur1 = r1, ur2 = r2, uK = K, uP = P,
+                 ur12 = r1 * r2, uL = L;
+        cl_int frob = r->o.criterion == MCT_CRITERION_FROBENIUS;
+        MCT_CL(clSetKernelArg(k1, 0, sizeof(cl_mem), &r->c0b));
+        MCT_CL(clSetKernelArg(k1, 1, sizeof(cl_mem), &cqb));
+        MCT_CL(clSetKernelArg(k1, 2, sizeof(cl_mem), &u1b));
+        MCT_CL(clSetKernelArg(k1, 3, sizeof(cl_mem), &t1b));
+        MCT_CL(clSetKernelArg(k1, 4, 8, &uM));
+        MCT_CL(clSetKernelArg(k1, 5, 8, &uN));
+        MCT_CL(clSetKernelArg(k1, 6, 8, &ur3));
+        MCT_CL(clSetKernelArg(k1, 7, 8, &uR));
+        MCT_CL(clSetKernelArg(k1, 8, 8, &ur1));
+        MCT_CL(clSetKernelArg(k1, 9, 8, &uK));
+        MCT_CL(clSetKernelArg(k1, 10, 8, &uP));
+        size_t g1[3] = {R, r1 * N, P};
+        MCT_TRY(mct_launch(ctx, k1, 3, g1, NULL, "candidates_mode1"));
+        MCT_CL(clSetKernelArg(k2, 0, sizeof(cl_mem), &t1b));
+        MCT_CL(clSetKernelArg(k2, 1, sizeof(cl_mem), &u2b));
+        MCT_CL(clSetKernelArg(k2, 2, sizeof(cl_mem), &t2b));
+        MCT_CL(clSetKernelArg(k2, 3, 8, &uN));
+        MCT_CL(clSetKernelArg(k2, 4, 8, &uR));
+        MCT_CL(clSetKernelArg(k2, 5, 8, &ur1));
+        MCT_CL(clSetKernelArg(k2, 6, 8, &ur2));
+        MCT_CL(clSetKernelArg(k2, 7, 8, &uP));
+        size_t g2[3] = {R, r1 * r2, P};
+        MCT_TRY(mct_launch(ctx, k2, 3, g2, NULL, "candidates_mode2"));
+        MCT_CL(clSetKernelArg(k3, 0, sizeof(cl_mem), &t2b));
+        MCT_CL(clSetKernelArg(k3, 1, sizeof(cl_mem), &ptb));
+        MCT_CL(clSetKernelArg(k3, 2, sizeof(cl_mem), &zb));
+        MCT_CL(clSetKernelArg(k3, 3, 8, &uR));
+        MCT_CL(clSetKernelArg(k3, 4, 8, &ur12));
+        MCT_CL(clSetKernelArg(k3, 5, 8, &ur3));
+        MCT_CL(clSetKernelArg(k3, 6, 8, &uP));
+        size_t g3[3] = {r3, r1 * r2, P};
+        MCT_TRY(mct_launch(ctx, k3, 3, g3, NULL, "candidates_mode3"));
+        MCT_CL(clSetKernelArg(k4, 0, sizeof(cl_mem), &r->zb));
+        MCT_CL(clSetKernelArg(k4, 1, sizeof(cl_mem), &r->invb));
+        MCT_CL(clSetKernelArg(k4, 2, sizeof(cl_mem), &zb));
+        MCT_CL(clSetKernelArg(k4, 3, sizeof(cl_mem), &eb));
+        MCT_CL(clSetKernelArg(k4, 4, 8, &uL));
+        MCT_CL(clSetKernelArg(k4, 5, sizeof frob, &frob));
+        MCT_CL(clSetKernelArg(k4, 6, 8, &uP));
+        size_t g4[1] = {P};
+        MCT_TRY(mct_launch(ctx, k4, 1, g4, NULL, "candidates_compare"));
+    }
+    MCT_TRY(mct_read(ctx, eb, P * sizeof(double), scores));
+cleanup:
+    free(proj);
+    free(cq);
+    free(u1t);
+    free(u2t);
+    free(pt);
+    cl_mem all[] = {qb, pb, cqb, u1b, u2b, ptb, t1b, t2b, zb, eb};
+    for (size_t e = 0; e < sizeof all / sizeof all[0]; e++)
+        if (all[e]) clReleaseMemObject(all[e]);
+    return st;
+}
+
+mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, double *scores,
+                         size_t *best) {
+    if (!r) return MCT_ERR_INVALID_ARG;
+    mct_context *ctx = r->ctx;
+    mct_clear_error(ctx);
+    mct_status st = MCT_OK;
+    size_t K = r->k, T = r->t;
+    MCT_CHECK(!queries || !scores, MCT_ERR_INVALID_ARG, "mct_recognize: null array");
+    MCT_CHECK(q == 0, MCT_ERR_INVALID_ARG, "mct_recognize: no queries (Q = 0)");
+    for (size_t e = 0; e < q * T; e++)
+        MCT_CHECK(!isfinite(queries[e]), MCT_ERR_INVALID_ARG,
+                  "mct_recognize: queries[%zu, %zu] is not finite", e / T, e % T);
+    if (r->o.path == MCT_PATH_LITERAL) {
+        for (size_t i = 0; i < q; i++) MCT_TRY(literal_query(r, queries + i * T, scores + i * K));
+    } else {
+        /* chunks of queries keep the device intermediates under about 256 MiB */
+        size_t per = K * (r->r[0] * r->n + r->r[0] * r->r[1]) * (r->r[2] + 1) +
+                     K * r->r[0] * r->r[1] * r->r[2] + K * (r->r[0] * r->m + r->r[1] * r->n);
+        size_t chunk = per ? (32u << 20) / per : q;
+        if (chunk == 0) chunk = 1;
+        for (size_t i = 0; i < q; i += chunk) {
+            size_t nq = q - i < chunk ? q - i : chunk;
+            MCT_TRY(fast_batch(r, queries + i * T, nq, scores + i * K));
+        }
+    }
+    if (best)
+        for (size_t i = 0; i < q; i++) {
+            size_t arg = 0;
+            for (size_t k = 1; k < K; k++)
+                if (scores[i * K + k] < scores[i * K + arg]) arg = k;
+            best[2 * i] = arg / r->n;
+            best[2 * i + 1] = arg % r->n;
+        }
+cleanup:
+    return st;
+}
+
+mct_status mct_leave_one_subject_out(mct_context *ctx, const double *d, size_t m, size_t n,
+                                     size_t t, const mct_recognizer_options *opts,
+                                     double *accuracy, size_t *confusion, size_t *predicted) {
+    if (!ctx) return MCT_ERR_INVALID_ARG;
+    mct_clear_error(ctx);
+    mct_status st = MCT_OK;
+    const size_t shape[3] = {m, n, t};
+    size_t total;
+    double *sub = NULL, *sc = NULL;
+    size_t *best = NULL, correct = 0;
+    mct_recognizer *r = NULL;
+    MCT_CHECK(!d || !accuracy, MCT_ERR_INVALID_ARG,
+              "mct_leave_one_subject_out: D and accuracy must not be NULL");
+    MCT_TRY(mct_check_shape(ctx, shape, 3, &total, "mct_leave_one_subject_out: D (M x N x T)"));
+    MCT_CHECK(m < 2, MCT_ERR_INVALID_ARG,
+              "mct_leave_one_subject_out: needs M >= 2 subjects, D is %zu x %zu x %zu", m, n, t);
+    sub = malloc((m - 1) * n * t * sizeof(double));
+    sc = malloc((m - 1) * n * n * sizeof(double));
+    best = malloc(2 * n * sizeof(size_t));
+    MCT_CHECK(!sub || !sc || !best, MCT_ERR_NOMEM, "mct_leave_one_subject_out: malloc failed");
+    if (confusion) memset(confusion, 0, n * n * sizeof(size_t));
+    for (size_t p = 0; p < m; p++) {
+        for (size_t i = 0, o = 0; i < m; i++)
+            if (i != p) memcpy(sub + (o++) * n * t, d + i * n * t, n * t * sizeof(double));
+        MCT_TRY(mct_recognizer_create(ctx, sub, m - 1, n, t, opts, &r));
+        MCT_TRY(mct_recognize(r, d + p * n * t, n, sc, best));
+        for (size_t j = 0; j < n; j++) {
+            size_t is = best[2 * j] >= p ? best[2 * j] + 1 : best[2 * j], js = best[2 * j + 1];
+            correct += js == j;
+            if (confusion) confusion[j * n + js]++;
+            if (predicted) {
+                predicted[(p * n + j) * 2] = is;
+                predicted[(p * n + j) * 2 + 1] = js;
+            }
+        }
+        mct_recognizer_destroy(r);
+        r = NULL;
+    }
+    *accuracy = (double)correct / (double)(m * n);
+cleanup:
+    mct_recognizer_destroy(r);
+    free(sub);
+    free(sc);
+    free(best);
+    return st;
+}

@@ -1,0 +1,209 @@
+/* test_hosvd.c - HOSVD invariants, both factor routes, ranks and signs. */
+#include "testutil.h"
+
+#include <float.h>
+
+static void unravel(size_t lin, const size_t *shape, size_t order, size_t *idx) {
+    for (size_t k = order; k-- > 0;) {
+        idx[k] = lin % shape[k];
+        lin /= shape[k];
+    }
+}
+
+/* <Z_{i_n = a}, Z_{i_n = b}> for the core */
+static double slice_dot(const double *z, const size_t *r, size_t order, size_t n, size_t a,
+                        size_t b) {
+    size_t total = prod(r, order), idx[MCT_MAX_ORDER];
+    double s = 0;
+    for (size_t l = 0; l < total; l++) {
+        unravel(l, r, order, idx);
+        if (idx[n] != a) continue;
+        size_t stride = 1;
+        for (size_t k = n + 1; k < order; k++) stride *= r[k];
+        s += z[l] * z[l + (b - a) * stride];
+    }
+    return s;
+}
+
+static void check(mct_context *ctx, const size_t *shape, size_t order, mct_factor_method method,
+                  const char *name) {
+    size_t total = prod(shape, order);
+    double *x = rand_array(total);
+    mct_hosvd_options o = mct_hosvd_options_default();
+    o.method = method;
+    mct_hosvd *h = NULL;
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, order, &o, &h));
+    if (!h) {
+        free(x);
+        return;
+    }
+    size_t r[MCT_MAX_ORDER];
+    mct_hosvd_ranks(h, r);
+    CHECK(mct_hosvd_order(h) == order, "%s: order", name);
+    double tol_sv = method == MCT_FACTOR_SVD ? 1e-12 : 1e-10;
+    for (size_t n = 0; n < order; n++) {
+        size_t other = total / shape[n], k = shape[n] < other ? shape[n] : other;
+        CHECK(r[n] == k, "%s: mode %zu numerical rank %zu of a random tensor, want %zu", name, n,
+              r[n], k);
+        double *u = malloc(shape[n] * r[n] * sizeof(double));
+        CHECK_OK(ctx, mct_hosvd_factor(h, n, u));
+        /* orthonormal columns */
+        double worst = 0;
+        for (size_t a = 0; a < r[n]; a++)
+            for (size_t b = 0; b < r[n]; b++) {
+                double s = 0;
+                for (size_t i = 0; i < shape[n]; i++) s += u[i * r[n] + a] * u[i * r[n] + b];
+                double e = fabs(s - (a == b));
+                if (e > worst) worst = e;
+            }
+        CHECK(worst < 1e-12, "%s: U_%zu^T U_%zu - I = %.3g", name, n, n, worst);
+        /* sign convention: the largest-magnitude entry of each column is positive */
+        for (size_t a = 0; a < r[n]; a++) {
+            size_t best = 0;
+            for (size_t i = 0; i < shape[n]; i++)
+                if (fabs(u[i * r[n] + a]) > fabs(u[best * r[n] + a])) best = i;
+            CHECK(u[best * r[n] + a] > 0, "%s: sign of U_%zu column %zu", name, n, a);
+        }
+        free(u);
+    }
+    /* all-orthogonal core, slice norms equal the singular values, ordered */
+    size_t csize = prod(r, order);
+    double *z = malloc(csize * sizeof(double));
+    CHECK_OK(ctx, mct_hosvd_core(h, z));
+    double znorm = 0;
+    for (size_t l = 0; l < csize; l++) znorm += z[l] * z[l];
+    for (size_t n = 0; n < order; n++) {
+        double sv[4096];
+        size_t cnt = 0;
+        CHECK_OK(ctx, mct_hosvd_singular_values(h, n, sv, &cnt));
+        double off = 0, dev = 0, prev = INFINITY;
+        for (size_t a = 0; a < r[n]; a++) {
+            for (size_t b = a + 1; b < r[n]; b++) {
+                double d = fabs(slice_dot(z, r, order, n, a, b));
+                if (d > off) off = d;
+            }
+            double nrm = sqrt(slice_dot(z, r, order, n, a, a));
+            if (fabs(nrm - sv[a]) > dev) dev = fabs(nrm - sv[a]);
+            CHECK(nrm <= prev * (1 + 1e-12), "%s: mode %zu slice norms not ordered at %zu", name,
+                  n, a);
+            prev = nrm;
+        }
+        CHECK(off <= 1e-12 * znorm, "%s: mode %zu slices not orthogonal (%.3g)", name, n, off);
+        CHECK(dev <= tol_sv * sqrt(znorm), "%s: mode %zu slice norms vs singular values %.3g", name,
+              n, dev);
+    }
+    /* exact reconstruction at full rank */
+    double *xh = malloc(total * sizeof(double));
+    CHECK_OK(ctx, mct_hosvd_reconstruct(ctx, h, xh));
+    double e = rel_err(xh, x, total);
+    CHECK(e < 1e-12, "%s: reconstruction rel err %.3g", name, e);
+    free(xh);
+    free(z);
+    mct_hosvd_destroy(h);
+    free(x);
+}
+
+/* Gram and SVD routes agree (singular values, and factors up to the sign convention) */
+static void routes_agree(mct_context *ctx) {
+    const size_t shape[3] = {6, 4, 50};
+    double *x = rand_array(prod(shape, 3));
+    mct_hosvd_options og = mct_hosvd_options_default(), os = og;
+    og.method = MCT_FACTOR_GRAM;
+    os.method = MCT_FACTOR_SVD;
+    mct_hosvd *hg = NULL, *hs = NULL;
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, 3, &og, &hg));
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, 3, &os, &hs));
+    for (size_t n = 0; n < 2 && hg && hs; n++) {
+        double a[64], b[64], ua[64 * 64], ub[64 * 64];
+        size_t ca, cb;
+        mct_hosvd_singular_values(hg, n, a, &ca);
+        mct_hosvd_singular_values(hs, n, b, &cb);
+        CHECK(ca == cb && rel_err(a, b, ca) < 1e-12, "routes: singular values of mode %zu", n);
+        mct_hosvd_factor(hg, n, ua);
+        mct_hosvd_factor(hs, n, ub);
+        CHECK(rel_err(ua, ub, shape[n] * shape[n]) < 1e-10, "routes: factor %zu", n);
+    }
+    mct_hosvd_destroy(hg);
+    mct_hosvd_destroy(hs);
+    free(x);
+}
+
+/* truncation by rank and by tolerance on a tensor of known multilinear rank (2, 3, 2) */
+static void truncation(mct_context *ctx) {
+    const size_t shape[3] = {7, 5, 40}, r0[3] = {2, 3, 2};
+    double *g = rand_array(12), *a = rand_array(14), *b = rand_array(15), *c = rand_array(80);
+    double *x = calloc(prod(shape, 3), sizeof(double));
+    for (size_t i = 0; i < 7; i++)
+        for (size_t j = 0; j < 5; j++)
+            for (size_t t = 0; t < 40; t++) {
+                double s = 0;
+                for (size_t p = 0; p < 2; p++)
+                    for (size_t q = 0; q < 3; q++)
+                        for (size_t w = 0; w < 2; w++)
+                            s += g[(p * 3 + q) * 2 + w] * a[i * 2 + p] * b[j * 3 + q] *
+                                 c[t * 2 + w];
+                x[(i * 5 + j) * 40 + t] = s;
+            }
+    mct_hosvd_options o = mct_hosvd_options_default();
+    o.method = MCT_FACTOR_SVD;
+    mct_hosvd *h = NULL;
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, 3, &o, &h));
+    size_t r[3] = {0};
+    mct_hosvd_ranks(h, r);
+    CHECK(memcmp(r, r0, sizeof r) == 0, "numerical rank (%zu,%zu,%zu), want (2,3,2)", r[0], r[1],
+          r[2]);
+    double *xh = malloc(prod(shape, 3) * sizeof(double));
+    CHECK_OK(ctx, mct_hosvd_reconstruct(ctx, h, xh));
+    CHECK(rel_err(xh, x, prod(shape, 3)) < 1e-12, "low-rank reconstruction");
+    mct_hosvd_destroy(h);
+    h = NULL;
+    size_t want[3] = {1, 2, 1};
+    o.rank = want;
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, 3, &o, &h));
+    mct_hosvd_ranks(h, r);
+    CHECK(r[0] == 1 && r[1] == 2 && r[2] == 1, "requested rank");
+    mct_hosvd_destroy(h);
+    h = NULL;
+    o.rank = NULL;
+    o.tol = 0.5; /* keeps only values above half the largest */
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, 3, &o, &h));
+    for (size_t n = 0; n < 3 && h; n++) {
+        double sv[64];
+        size_t cnt;
+        mct_hosvd_singular_values(h, n, sv, &cnt);
+        size_t expect = 0;
+        while (expect < cnt && sv[expect] > 0.5 * sv[0]) expect++;
+        mct_hosvd_ranks(h, r);
+        CHECK(r[n] == expect, "tol rank of mode %zu: %zu, want %zu", n, r[n], expect);
+    }
+    mct_hosvd_destroy(h);
+    free(g);
+    free(a);
+    free(b);
+    free(c);
+    free(x);
+    free(xh);
+}
+
+int main(void) {
+    mct_context *ctx = test_context();
+    rng_seed(7);
+    const size_t s1[] = {10, 3, 180}, s2[] = {1, 7, 5}, s3[] = {13, 11, 3}, s4[] = {2, 3, 5, 7};
+    const mct_factor_method m[3] = {MCT_FACTOR_AUTO, MCT_FACTOR_GRAM, MCT_FACTOR_SVD};
+    const char *names[3] = {"auto", "gram", "svd"};
+    for (int k = 0; k < 3; k++) {
+        char buf[64];
+        snprintf(buf, sizeof buf, "10x3x180/%s", names[k]);
+        check(ctx, s1, 3, m[k], buf);
+        snprintf(buf, sizeof buf, "1x7x5/%s", names[k]);
+        check(ctx, s2, 3, m[k], buf);
+        snprintf(buf, sizeof buf, "13x11x3/%s", names[k]);
+        check(ctx, s3, 3, m[k], buf);
+        snprintf(buf, sizeof buf, "2x3x5x7/%s", names[k]);
+        check(ctx, s4, 4, m[k], buf);
+    }
+    routes_agree(ctx);
+    truncation(ctx);
+    mct_context_destroy(ctx);
+    return test_report("test_hosvd");
+}

@@ -1,0 +1,140 @@
+/* test_recognize.c - the recognizer: fast path == literal path, and its well-definedness. */
+#include "testutil.h"
+
+static mct_context *ctx;
+
+static void scores(const double *d, size_t m, size_t n, size_t t, const double *q, size_t nq,
+                   mct_path path, mct_criterion crit, double *e, size_t *best) {
+    mct_recognizer_options o = mct_recognizer_options_default();
+    o.path = path;
+    o.criterion = crit;
+    mct_recognizer *r = NULL;
+    CHECK_OK(ctx, mct_recognizer_create(ctx, d, m, n, t, &o, &r));
+    if (!r) return;
+    CHECK_OK(ctx, mct_recognize(r, q, nq, e, best));
+    mct_recognizer_destroy(r);
+}
+
+/* per-entry relative difference */
+static double entry_rel(const double *a, const double *b, size_t n) {
+    double w = 0;
+    for (size_t k = 0; k < n; k++) {
+        double den = fabs(b[k]) > 1e-300 ? fabs(b[k]) : 1e-300;
+        double e = fabs(a[k] - b[k]) / den;
+        if (e > w || e != e) w = e != e ? INFINITY : e;
+    }
+    return w;
+}
+
+static int all_finite(const double *a, size_t n) {
+    for (size_t k = 0; k < n; k++)
+        if (!isfinite(a[k])) return 0;
+    return 1;
+}
+
+static void fast_vs_literal(size_t m, size_t n, size_t t, size_t nq, double tol, const char *what,
+                            double *d_in) {
+    size_t K = m * n;
+    double *d = d_in ? d_in : rand_array(K * t), *q = rand_array(nq * t);
+    double *ef = malloc(nq * K * sizeof(double)), *el = malloc(nq * K * sizeof(double));
+    size_t *bf = malloc(2 * nq * sizeof(size_t)), *bl = malloc(2 * nq * sizeof(size_t));
+    for (int crit = 0; crit < 2; crit++) {
+        scores(d, m, n, t, q, nq, MCT_PATH_FAST, (mct_criterion)crit, ef, bf);
+        scores(d, m, n, t, q, nq, MCT_PATH_LITERAL, (mct_criterion)crit, el, bl);
+        double e = entry_rel(ef, el, nq * K);
+        CHECK(all_finite(ef, nq * K) && all_finite(el, nq * K), "%s: finite scores", what);
+        CHECK(e <= tol, "%s crit %d: fast vs literal %.3g > %.1g", what, crit, e, tol);
+        CHECK(memcmp(bf, bl, 2 * nq * sizeof(size_t)) == 0, "%s crit %d: argmin differs", what,
+              crit);
+        printf("%-40s crit %d: max entry rel diff fast/literal %.2e\n", what, crit, e);
+    }
+    if (!d_in) free(d);
+    free(q);
+    free(ef);
+    free(el);
+    free(bf);
+    free(bl);
+}
+
+/* A database fibre as the query scores exactly 0 at its own cell, and a small perturbation
+ * of it scores small there: E is continuous, which sign alignment makes it. */
+static void self_and_continuity(void) {
+    size_t m = 5, n = 3, t = 40, K = m * n;
+    double *d = rand_array(K * t), *q = malloc(t * sizeof(double)), e[15], prev = INFINITY;
+    size_t best[2];
+    const size_t cell = 7; /* (2, 1) */
+    memcpy(q, d + cell * t, t * sizeof(double));
+    scores(d, m, n, t, q, 1, MCT_PATH_FAST, MCT_CRITERION_RELATIVE, e, best);
+    CHECK(e[cell] < 1e-9, "own cell scores %.3g", e[cell]);
+    CHECK(best[0] == 2 && best[1] == 1, "own cell is the argmin (%zu, %zu)", best[0], best[1]);
+    for (double eps = 1e-2; eps >= 1e-8; eps *= 1e-2) {
+        for (size_t s = 0; s < t; s++) q[s] = d[cell * t + s] + eps * rng_uniform();
+        scores(d, m, n, t, q, 1, MCT_PATH_FAST, MCT_CRITERION_FROBENIUS, e, best);
+        CHECK(e[cell] < 50 * eps && e[cell] < prev, "continuity: eps %.0e gives %.3g", eps,
+              e[cell]);
+        prev = e[cell];
+    }
+    free(d);
+    free(q);
+}
+
+/* Rank-deficient databases: two identical subjects, a constant motion. */
+static void degenerate(void) {
+    size_t m = 4, n = 3, t = 30, K = m * n;
+    double *d = rand_array(K * t);
+    memcpy(d + 1 * n * t, d, n * t * sizeof(double)); /* subject 1 == subject 0 */
+    for (size_t s = 0; s < t; s++) d[(2 * n + 2) * t + s] = 0.5; /* a constant motion */
+    mct_recognizer_options o = mct_recognizer_options_default();
+    mct_recognizer *r = NULL;
+    CHECK_OK(ctx, mct_recognizer_create(ctx, d, m, n, t, &o, &r));
+    size_t rk[3] = {0};
+    mct_recognizer_ranks(r, rk);
+    CHECK(rk[0] == 3 && rk[1] == 3 && rk[2] == 9, "ranks of the deficient database (%zu,%zu,%zu)",
+          rk[0], rk[1], rk[2]);
+    mct_recognizer_destroy(r);
+    fast_vs_literal(m, n, t, 2, 1e-8, "two identical subjects + constant", d);
+    free(d);
+}
+
+/* Leave-one-subject-out on separable data: subjects differ by amplitude only. */
+static void loso(void) {
+    size_t m = 5, n = 4, t = 60;
+    double *d = malloc(m * n * t * sizeof(double));
+    for (size_t i = 0; i < m; i++)
+        for (size_t j = 0; j < n; j++)
+            for (size_t s = 0; s < t; s++)
+                d[(i * n + j) * t + s] =
+                    (1.0 + 0.2 * (double)i) * sin((double)(j + 1) * 6.2831853 * (double)s / (double)t +
+                                                  (double)j);
+    double acc = -1;
+    size_t conf[16], pred[40];
+    CHECK_OK(ctx, mct_leave_one_subject_out(ctx, d, m, n, t, NULL, &acc, conf, pred));
+    CHECK(acc == 1.0, "separable LOSO accuracy %.3f", acc);
+    size_t diag = 0, sum = 0;
+    for (size_t a = 0; a < n; a++)
+        for (size_t b = 0; b < n; b++) {
+            sum += conf[a * n + b];
+            if (a == b) diag += conf[a * n + b];
+        }
+    CHECK(sum == m * n && diag == m * n, "confusion sums %zu, diagonal %zu", sum, diag);
+    for (size_t p = 0; p < m; p++)
+        for (size_t j = 0; j < n; j++)
+            CHECK(pred[(p * n + j) * 2] != p && pred[(p * n + j) * 2] < m,
+                  "predicted subject %zu of held-out %zu", pred[(p * n + j) * 2], p);
+    free(d);
+}
+
+int main(void) {
+    ctx = test_context();
+    rng_seed(99);
+    fast_vs_literal(4, 3, 50, 3, 1e-8, "random 4x3x50", NULL);
+    fast_vs_literal(10, 3, 200, 2, 1e-8, "random 10x3x200", NULL);
+    fast_vs_literal(1, 4, 9, 2, 1e-8, "one subject 1x4x9", NULL);
+    fast_vs_literal(3, 1, 7, 2, 1e-8, "one action 3x1x7", NULL);
+    fast_vs_literal(5, 4, 12, 2, 1e-6, "T < M*N: 5x4x12", NULL);
+    self_and_continuity();
+    degenerate();
+    loso();
+    mct_context_destroy(ctx);
+    return test_report("test_recognize");
+}
