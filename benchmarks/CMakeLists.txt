@@ -1,1 +1,4 @@
-
+# Benchmarks are programs, not tests: they print timings and ratios against peers.
+add_executable(bench_kernels bench_kernels.c)
+target_include_directories(bench_kernels PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+target_link_libraries(bench_kernels PRIVATE mocaptensor_static)

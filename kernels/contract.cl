@@ -26,10 +26,15 @@
 #endif
 
 /* Work-item (gid0, gid1, a) computes Y[a, j0 : j0+NN_TJ, b0 : b0+16] with
- * b0 = 16*gid0, j0 = NN_TJ*gid1; the last partial tile in b runs scalar. */
+ * j0 = NN_TJ*gid0, b0 = 16*gid1; the last partial tile in b runs scalar. The
+ * j-tiles are the fastest dimension and one work-group holds all of them: PoCL
+ * runs a work-group's items in sequence on one thread, so the X panel
+ * (I x 16) is read from memory once and from cache for every other j-tile.
+ * (With j-tiles in separate work-groups, X was streamed J/NN_TJ times and the
+ * 100 x 20 x 18000 mode-0 product ran 7x slower than OpenBLAS.) */
 __kernel void contract_nn(__global const real *X, __global const real *U, __global real *Y,
                           idx_t A, idx_t I, idx_t B, idx_t J) {
-    idx_t b0 = get_global_id(0) * 16, j0 = get_global_id(1) * NN_TJ, a = get_global_id(2);
+    idx_t j0 = get_global_id(0) * NN_TJ, b0 = get_global_id(1) * 16, a = get_global_id(2);
     if (b0 >= B || j0 >= J || a >= A) return;
     __global const real *x = X + a * I * B;
     __global real *y = Y + a * J * B;

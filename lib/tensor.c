@@ -117,7 +117,10 @@ mct_status mct_dev_mode_product(mct_context *ctx, cl_mem x, size_t a, size_t i, 
     MCT_CL(clSetKernelArg(k, 4, sizeof I, &I));
     MCT_CL(clSetKernelArg(k, 5, sizeof B, &B));
     MCT_CL(clSetKernelArg(k, 6, sizeof J, &J));
-    size_t g[3] = {ROUNDUP(DIVUP(b, NN_TB), 8), DIVUP(j, NN_TJ), a}, l[3] = {8, 1, 1};
+    /* one work-group spans every j-tile of a b-panel (see contract.cl); at most 16
+     * j-tiles (64 rows) per group keeps the variants PoCL compiles few */
+    size_t jt = DIVUP(j, NN_TJ), lj = jt < 16 ? jt : 16;
+    size_t g[3] = {ROUNDUP(jt, lj), DIVUP(b, NN_TB), a}, l[3] = {lj, 1, 1};
     MCT_TRY(mct_launch(ctx, k, 3, g, l, "contract_nn"));
 cleanup:
     return st;
