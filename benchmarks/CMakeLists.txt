@@ -2,3 +2,5 @@
 add_executable(bench_kernels bench_kernels.c)
 target_include_directories(bench_kernels PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(bench_kernels PRIVATE mocaptensor_static)
+add_executable(bench_recognize bench_recognize.c)
+target_link_libraries(bench_recognize PRIVATE mocaptensor_static)

@@ -7,8 +7,8 @@
  *   Y_p[i, j, :] = cq[q, :]          (cell == k; cq[q, r3] = beta).
  * Its core is Z_p = Y_p x1 U1t_p x2 U2t_p x3 Pt_p with the per-problem factors
  * (already sign-aligned and transposed: U1t r1 x M, U2t r2 x N, Pt r3 x R) that
- * the host got from LAPACK. Three batched products and one comparison, each a
- * single launch over every problem of the batch.
+ * the host got from LAPACK. Three batched products (the third is contract_nt)
+ * and one comparison, each a single launch over every problem of the batch.
  */
 
 /* T1[p, a, j, c] = sum_i U1t[p, a, i] Y_p[i, j, c]; range (R, r1*N, P) */
@@ -41,17 +41,7 @@ __kernel void candidates_mode2(__global const real *T1, __global const real *U2t
     T2[((p * r1 + a) * r2 + b) * R + c] = s;
 }
 
-/* Z[p, ab, c] = sum_c' T2[p, ab, c'] Pt[p, c, c']; range (r3, r1*r2, P) */
-__kernel void candidates_mode3(__global const real *T2, __global const real *Pt,
-                               __global real *Z, idx_t R, idx_t r12, idx_t r3, idx_t P) {
-    idx_t c = get_global_id(0), ab = get_global_id(1), p = get_global_id(2);
-    if (c >= r3 || ab >= r12 || p >= P) return;
-    __global const real *t = T2 + (p * r12 + ab) * R;
-    __global const real *w = Pt + (p * r3 + c) * R;
-    real s = 0.0;
-    for (idx_t k = 0; k < R; k++) s = fma(t[k], w[k], s);
-    Z[(p * r12 + ab) * r3 + c] = s;
-}
+/* Z[p] = T2[p] Pt[p]^T (r1 r2 x r3) runs as the batched contract_nt of contract.cl. */
 
 /* E[p] = sum_e |Z0[e] - Z[p, e]| * inv[e]  (relative: inv = 1/|Z0| or 0 below the floor)
  *      = sqrt(sum_e (Z0[e] - Z[p, e])^2) * inv[0]  (frobenius: inv[0] = 1/||Z0||_F)

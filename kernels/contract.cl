@@ -69,13 +69,18 @@ __kernel void contract_nn(__global const real *X, __global const real *U, __glob
     }
 }
 
-/* Work-item (gid0, gid1) computes C[r0 : r0+NT_TR, c0 : c0+NT_TC]. With sym,
- * P == Q and only tiles with c0 >= r0 work; they write both halves. */
+/* Work-item (gid0, gid1, z) computes C_z[r0 : r0+NT_TR, c0 : c0+NT_TC] of batch
+ * item z (P, Q and Out advanced by bp, bq, bo per item: the recognizer's batched
+ * candidate products). With sym, P == Q and only tiles with c0 >= r0 work; they
+ * write both halves. */
 __kernel void contract_nt(__global const real *P, idx_t R, idx_t sp, __global const real *Q,
                           idx_t C, idx_t sq, idx_t L, idx_t S, int sym, __global real *Out,
-                          idx_t ldc) {
-    idx_t c0 = get_global_id(0) * NT_TC, r0 = get_global_id(1) * NT_TR;
+                          idx_t ldc, idx_t bp, idx_t bq, idx_t bo) {
+    idx_t c0 = get_global_id(0) * NT_TC, r0 = get_global_id(1) * NT_TR, z = get_global_id(2);
     if (r0 >= R || c0 >= C) return;
+    P += z * bp;
+    Q += z * bq;
+    Out += z * bo;
     if (sym && c0 + NT_TC <= r0) return;
     idx_t rr[NT_TR], cc[NT_TC];
     for (int t = 0; t < NT_TR; t++) rr[t] = min(r0 + (idx_t)t, R - 1);

@@ -106,6 +106,11 @@ mct_status mct_dev_mode_product(mct_context *ctx, cl_mem x, size_t a, size_t i, 
 mct_status mct_dev_contract_nt(mct_context *ctx, cl_mem p, size_t rows, size_t sp, cl_mem q,
                                size_t cols, size_t sq, size_t len, size_t nsum, int sym, cl_mem c,
                                size_t ldc);
+/* The same for `batch` independent items, item z using P + z*bp, Q + z*bq, C + z*bo. */
+mct_status mct_dev_contract_nt_batched(mct_context *ctx, cl_mem p, size_t rows, size_t sp,
+                                       cl_mem q, size_t cols, size_t sq, size_t len, size_t nsum,
+                                       int sym, cl_mem c, size_t ldc, size_t batch, size_t bp,
+                                       size_t bq, size_t bo);
 /* gram (I x I) of the mode unfolding of a device tensor viewed as (A, I, B). */
 mct_status mct_dev_unfolding_gram(mct_context *ctx, cl_mem x, size_t a, size_t i, size_t b,
                                   cl_mem gram);

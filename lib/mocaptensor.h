@@ -252,6 +252,14 @@ mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, dou
                          size_t *best);
 
 /**
+ * Seconds spent by the fast path since the recognizer was created, by phase:
+ * [0] the pass over length T (U3^T d for every query), [1] the candidates'
+ * small SVDs (LAPACK), [2] the batched candidate core products (OpenCL),
+ * [3] the batched comparison and the read-back of the scores.
+ */
+void mct_recognizer_timings(const mct_recognizer *r, double seconds[4]);
+
+/**
  * Leave-one-subject-out on D (M x N x T): for each subject p, a recognizer
  * built from the other M - 1 subjects is queried with p's N motions.
  * confusion (N x N, may be NULL) counts true action (row) against predicted

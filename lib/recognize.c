@@ -1,3 +1,4 @@
+#define _POSIX_C_SOURCE 200809L /* clock_gettime */
 /* recognize.c - the paper's recognizer: core substitution over all M*N cells.
  *
  * For a query d and every cell (i, j), the database D (M x N x T) with D_ij
@@ -32,6 +33,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -50,7 +52,18 @@ struct mct_recognizer {
     double *inv; /* r1*r2*r3 weights of the relative criterion, or 1/||Z||_F */
     cl_mem u3t;  /* r3 x T on the device */
     cl_mem c0b, zb, invb;
+    double timing[4];
 };
+
+static double wall(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void mct_recognizer_timings(const mct_recognizer *r, double seconds[4]) {
+    if (r && seconds) memcpy(seconds, r->timing, sizeof r->timing);
+}
 
 mct_recognizer_options mct_recognizer_options_default(void) {
     mct_recognizer_options o = {MCT_CRITERION_RELATIVE, MCT_PATH_FAST, 1e-12, 1e-10};
@@ -326,6 +339,7 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
     double *pt = malloc(P * r3 * R * sizeof(double));
     MCT_CHECK(!proj || !cq || !u1t || !u2t || !pt, MCT_ERR_NOMEM,
               "mct_recognize: malloc for %zu candidates failed", P);
+    double t0 = wall();
     /* the one pass over length T: U3^T d for every query, one device product */
     MCT_TRY(mct_buffer(ctx, nq * T * sizeof(double), queries, &qb));
     MCT_TRY(mct_buffer(ctx, nq * r3 * sizeof(double), NULL, &pb));
@@ -365,6 +379,8 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
             c[r3] = sqrt(b2);
         }
     }
+    double t1 = wall();
+    r->timing[0] += t1 - t0;
     /* every candidate's three SVDs, in parallel over candidates */
     {
         size_t ysz = K * R, usz = K * R + M * M + N * N;
@@ -410,11 +426,12 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
         MCT_CHECK(failed == 2, MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
         MCT_CHECK(failed == 1, MCT_ERR_LAPACK, "mct_recognize: %s", err);
     }
+    double t2 = wall();
+    r->timing[1] += t2 - t1;
     /* the candidate cores and their comparison, batched on the device */
-    cl_kernel k1, k2, k3, k4;
+    cl_kernel k1, k2, k4;
     MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_mode1", &k1));
     MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_mode2", &k2));
-    MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_mode3", &k3));
     MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_compare", &k4));
     MCT_TRY(mct_buffer(ctx, nq * R * sizeof(double), cq, &cqb));
     MCT_TRY(mct_buffer(ctx, P * r1 * M * sizeof(double), u1t, &u1b));
@@ -425,8 +442,7 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
     MCT_TRY(mct_buffer(ctx, P * L * sizeof(double), NULL, &zb));
     MCT_TRY(mct_buffer(ctx, P * sizeof(double), NULL, &eb));
     {
-        cl_ulong uM = M, uN = N, ur3 = r3, uR = R, ur1 = r1, ur2 = r2, uK = K, uP = P,
-                 ur12 = r1 * r2, uL = L;
+        cl_ulong uM = M, uN = N, ur3 = r3, uR = R, ur1 = r1, ur2 = r2, uK = K, uP = P, uL = L;
         cl_int frob = r->o.criterion == MCT_CRITERION_FROBENIUS;
         MCT_CL(clSetKernelArg(k1, 0, sizeof(cl_mem), &r->c0b));
         MCT_CL(clSetKernelArg(k1, 1, sizeof(cl_mem), &cqb));
@@ -451,15 +467,14 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
         MCT_CL(clSetKernelArg(k2, 7, 8, &uP));
         size_t g2[3] = {R, r1 * r2, P};
         MCT_TRY(mct_launch(ctx, k2, 3, g2, NULL, "candidates_mode2"));
-        MCT_CL(clSetKernelArg(k3, 0, sizeof(cl_mem), &t2b));
-        MCT_CL(clSetKernelArg(k3, 1, sizeof(cl_mem), &ptb));
-        MCT_CL(clSetKernelArg(k3, 2, sizeof(cl_mem), &zb));
-        MCT_CL(clSetKernelArg(k3, 3, 8, &uR));
-        MCT_CL(clSetKernelArg(k3, 4, 8, &ur12));
-        MCT_CL(clSetKernelArg(k3, 5, 8, &ur3));
-        MCT_CL(clSetKernelArg(k3, 6, 8, &uP));
-        size_t g3[3] = {r3, r1 * r2, P};
-        MCT_TRY(mct_launch(ctx, k3, 3, g3, NULL, "candidates_mode3"));
+        /* Z_p (r1 r2 x r3) = T2_p (r1 r2 x R) Pt_p^T: the register-blocked contraction,
+         * batched over problems */
+        MCT_TRY(mct_dev_contract_nt_batched(ctx, t2b, r1 * r2, 0, ptb, r3, 0, R, 1, 0, zb, r3, P,
+                                            r1 * r2 * R, r3 * R, L));
+        MCT_CL(clFinish(ctx->queue));
+        double t3 = wall();
+        r->timing[2] += t3 - t2;
+        t2 = t3;
         MCT_CL(clSetKernelArg(k4, 0, sizeof(cl_mem), &r->zb));
         MCT_CL(clSetKernelArg(k4, 1, sizeof(cl_mem), &r->invb));
         MCT_CL(clSetKernelArg(k4, 2, sizeof(cl_mem), &zb));
@@ -471,6 +486,7 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
         MCT_TRY(mct_launch(ctx, k4, 1, g4, NULL, "candidates_compare"));
     }
     MCT_TRY(mct_read(ctx, eb, P * sizeof(double), scores));
+    r->timing[3] += wall() - t2;
 cleanup:
     free(proj);
     free(cq);

@@ -75,31 +75,42 @@ cleanup:
     return st;
 }
 
-mct_status mct_dev_contract_nt(mct_context *ctx, cl_mem p, size_t rows, size_t sp, cl_mem q,
-                               size_t cols, size_t sq, size_t len, size_t nsum, int sym, cl_mem c,
-                               size_t ldc) {
+mct_status mct_dev_contract_nt_batched(mct_context *ctx, cl_mem p, size_t rows, size_t sp,
+                                       cl_mem q, size_t cols, size_t sq, size_t len, size_t nsum,
+                                       int sym, cl_mem c, size_t ldc, size_t batch, size_t bp,
+                                       size_t bq, size_t bo) {
     mct_status st = MCT_OK;
     cl_kernel k;
     MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CONTRACT, "contract_nt", &k));
-    cl_ulong R = rows, SP = sp, C = cols, SQ = sq, L = len, S = nsum, LDC = ldc;
+    cl_ulong v[] = {rows, sp, cols, sq, len, nsum, ldc, bp, bq, bo};
     cl_int sy = sym;
     MCT_CL(clSetKernelArg(k, 0, sizeof(cl_mem), &p));
-    MCT_CL(clSetKernelArg(k, 1, sizeof R, &R));
-    MCT_CL(clSetKernelArg(k, 2, sizeof SP, &SP));
+    MCT_CL(clSetKernelArg(k, 1, sizeof v[0], &v[0]));
+    MCT_CL(clSetKernelArg(k, 2, sizeof v[1], &v[1]));
     MCT_CL(clSetKernelArg(k, 3, sizeof(cl_mem), &q));
-    MCT_CL(clSetKernelArg(k, 4, sizeof C, &C));
-    MCT_CL(clSetKernelArg(k, 5, sizeof SQ, &SQ));
-    MCT_CL(clSetKernelArg(k, 6, sizeof L, &L));
-    MCT_CL(clSetKernelArg(k, 7, sizeof S, &S));
+    MCT_CL(clSetKernelArg(k, 4, sizeof v[2], &v[2]));
+    MCT_CL(clSetKernelArg(k, 5, sizeof v[3], &v[3]));
+    MCT_CL(clSetKernelArg(k, 6, sizeof v[4], &v[4]));
+    MCT_CL(clSetKernelArg(k, 7, sizeof v[5], &v[5]));
     MCT_CL(clSetKernelArg(k, 8, sizeof sy, &sy));
     MCT_CL(clSetKernelArg(k, 9, sizeof(cl_mem), &c));
-    MCT_CL(clSetKernelArg(k, 10, sizeof LDC, &LDC));
+    MCT_CL(clSetKernelArg(k, 10, sizeof v[6], &v[6]));
+    MCT_CL(clSetKernelArg(k, 11, sizeof v[7], &v[7]));
+    MCT_CL(clSetKernelArg(k, 12, sizeof v[8], &v[8]));
+    MCT_CL(clSetKernelArg(k, 13, sizeof v[9], &v[9]));
     /* local size 1: each work-item is a long register-blocked loop already, and
      * small outputs (a 10 x 10 Gram is 9 tiles) still spread over every core */
-    size_t g[2] = {DIVUP(cols, NT_TC), DIVUP(rows, NT_TR)}, l[2] = {1, 1};
-    MCT_TRY(mct_launch(ctx, k, 2, g, l, "contract_nt"));
+    size_t g[3] = {DIVUP(cols, NT_TC), DIVUP(rows, NT_TR), batch}, l[3] = {1, 1, 1};
+    MCT_TRY(mct_launch(ctx, k, 3, g, l, "contract_nt"));
 cleanup:
     return st;
+}
+
+mct_status mct_dev_contract_nt(mct_context *ctx, cl_mem p, size_t rows, size_t sp, cl_mem q,
+                               size_t cols, size_t sq, size_t len, size_t nsum, int sym, cl_mem c,
+                               size_t ldc) {
+    return mct_dev_contract_nt_batched(ctx, p, rows, sp, q, cols, sq, len, nsum, sym, c, ldc, 1, 0,
+                                       0, 0);
 }
 
 mct_status mct_dev_mode_product(mct_context *ctx, cl_mem x, size_t a, size_t i, size_t b, cl_mem u,

@@ -1,0 +1,144 @@
+/* bench_recognize.c - the fast recognizer: time per query, batches, phases, growth in M*N.
+ *
+ * Usage: bench_recognize [max_K]. The peers (TensorLy, NumPy) run in
+ * benchmarks/bench_recognizer.py, which calls this library through Python in the
+ * same run; this program gives the C-level breakdown and the cost model:
+ *   t(query) ~ a * T * K  (pass over D)  +  b * K * (K^3)  (K candidate SVDs of K x (r3+1))
+ * with K = M*N, fitted by least squares on the measured points.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include "mocaptensor.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static uint64_t g_s = 0x12345678abcdefull;
+static double urand(void) {
+    g_s ^= g_s << 13;
+    g_s ^= g_s >> 7;
+    g_s ^= g_s << 17;
+    return (double)(g_s >> 11) / 9007199254740992.0 - 0.5;
+}
+
+/* smooth per-person and per-action signals plus noise (like benchmarks/peers.py) */
+static double *database(size_t m, size_t n, size_t t, size_t extra) {
+    double *d = malloc((m * n + extra) * t * sizeof(double));
+    double *pa = malloc((m + 1) * 3 * sizeof(double)), *aa = malloc(n * 3 * sizeof(double));
+    for (size_t k = 0; k < (m + 1) * 3; k++) pa[k] = urand();
+    for (size_t k = 0; k < n * 3; k++) aa[k] = urand();
+    for (size_t cell = 0; cell < m * n + extra; cell++) {
+        size_t i = cell < m * n ? cell / n : m, j = cell < m * n ? cell % n : (cell - m * n) % n;
+        for (size_t s = 0; s < t; s++) {
+            double x = 6.283185307179586 * (double)s / (double)t;
+            d[cell * t + s] = (1 + 0.3 * pa[i * 3]) * sin((double)(j + 1) * x + aa[j * 3]) +
+                              0.3 * sin(2 * x + pa[i * 3 + 1]) + 0.2 * aa[j * 3 + 1] +
+                              0.05 * urand();
+        }
+    }
+    free(pa);
+    free(aa);
+    return d; /* the last `extra` rows are queries of a new person */
+}
+
+static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q, int reps,
+                        double phases[4]) {
+    double *d = database(m, n, t, q);
+    mct_recognizer *r = NULL;
+    if (mct_recognizer_create(ctx, d, m, n, t, NULL, &r) != MCT_OK) {
+        fprintf(stderr, "create: %s\n", mct_context_last_error(ctx));
+        exit(1);
+    }
+    double *e = malloc(q * m * n * sizeof(double)), best = 1e30, before[4], after[4];
+    mct_recognize(r, d + m * n * t, q, e, NULL); /* warm-up: kernel builds */
+    mct_recognizer_timings(r, before);
+    for (int k = 0; k < reps; k++) {
+        double t0 = now();
+        if (mct_recognize(r, d + m * n * t, q, e, NULL) != MCT_OK) {
+            fprintf(stderr, "recognize: %s\n", mct_context_last_error(ctx));
+            exit(1);
+        }
+        double dt = now() - t0;
+        if (dt < best) best = dt;
+    }
+    mct_recognizer_timings(r, after);
+    for (int p = 0; p < 4; p++) phases[p] = (after[p] - before[p]) / reps;
+    mct_recognizer_destroy(r);
+    free(d);
+    free(e);
+    return best / (double)q;
+}
+
+int main(int argc, char **argv) {
+    size_t maxk = argc > 1 ? (size_t)atol(argv[1]) : 300;
+    mct_context *ctx = NULL;
+    char detail[512];
+    if (mct_context_create(NULL, &ctx, detail, sizeof detail) != MCT_OK) {
+        fprintf(stderr, "%s\n", detail);
+        return 1;
+    }
+    mct_device_info info;
+    mct_context_device_info(ctx, &info);
+    printf("device: %s / %s\n", info.platform, info.device);
+    double ph[4];
+    const char *names[4] = {"pass over D", "candidate SVDs", "core products", "comparison"};
+    size_t T = 18000;
+    double t1 = per_query(ctx, 10, 3, T, 1, 20, ph);
+    printf("M=10 N=3 T=%zu: %.3f ms per query (one query per call)\n", T, t1 * 1e3);
+    double t2 = per_query(ctx, 30, 5, T, 1, 3, ph);
+    printf("M=30 N=5 T=%zu: %.3f ms per query (one query per call)\n", T, t2 * 1e3);
+    double tb = per_query(ctx, 10, 3, T, 1000, 2, ph);
+    double tot = ph[0] + ph[1] + ph[2] + ph[3];
+    printf("batch of 1000 queries, M=10 N=3 T=%zu: %.1f queries/s; per batch:", T, 1.0 / tb);
+    for (int p = 0; p < 4; p++) printf(" %s %.1f%%,", names[p], 100 * ph[p] / tot);
+    printf(" (%.3f s of %.3f s timed)\n", tot, tb * 1000);
+
+    /* growth in K = M*N at fixed T, and the cost model */
+    size_t ms[] = {10, 20, 20, 30, 40, 50, 60, 100}, ns[] = {3, 3, 5, 5, 5, 5, 5, 10};
+    double xs[8][2], ys[8];
+    int npts = 0;
+    printf("growth (T=%zu): K, ms/query, phases [pass, svd, products, compare] ms\n", T);
+    for (int g = 0; g < 8; g++) {
+        size_t K = ms[g] * ns[g];
+        if (K > maxk) {
+            printf("  M=%zu N=%zu (K=%zu): skipped (above max_K=%zu; the model predicts below)\n",
+                   ms[g], ns[g], K, maxk);
+            continue;
+        }
+        double tq = per_query(ctx, ms[g], ns[g], T, 1, K > 150 ? 1 : 3, ph);
+        printf("  M=%zu N=%zu K=%zu: %.2f ms  [%.2f %.2f %.2f %.2f]\n", ms[g], ns[g], K, tq * 1e3,
+               ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3);
+        xs[npts][0] = (double)T * (double)K;
+        xs[npts][1] = pow((double)K, 4);
+        ys[npts++] = tq;
+    }
+    /* least squares for t = a x0 + b x1, weighted by 1/t (relative error) */
+    double s00 = 0, s01 = 0, s11 = 0, r0 = 0, r1 = 0;
+    for (int p = 0; p < npts; p++) {
+        double w = 1 / (ys[p] * ys[p]);
+        s00 += w * xs[p][0] * xs[p][0];
+        s01 += w * xs[p][0] * xs[p][1];
+        s11 += w * xs[p][1] * xs[p][1];
+        r0 += w * xs[p][0] * ys[p];
+        r1 += w * xs[p][1] * ys[p];
+    }
+    double det = s00 * s11 - s01 * s01, a = (r0 * s11 - r1 * s01) / det,
+           b = (s00 * r1 - s01 * r0) / det;
+    printf("cost model: t = %.3g s * T*K + %.3g s * K^4\n", a, b);
+    for (int p = 0; p < npts; p++)
+        printf("  K=%4.0f measured %.2f ms, model %.2f ms\n", pow(xs[p][1], 0.25), ys[p] * 1e3,
+               (a * xs[p][0] + b * xs[p][1]) * 1e3);
+    printf("  model for M=100 N=10 (K=1000): %.1f s per query\n",
+           a * (double)T * 1000 + b * 1e12);
+    mct_context_destroy(ctx);
+    return 0;
+}
