@@ -1,0 +1,203 @@
+"""The ``mocaptensor`` command line: ``demo``, ``evaluate``, ``recognize`` and ``info``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+CORPORA = ("demo", "hdm05", "bandai")
+
+
+def _spec(args):
+    from .features import FeatureSpec
+
+    return FeatureSpec(n_frames=args.frames, representation=args.representation)
+
+
+def _load(name: str, args, workdir: Path):
+    """A named corpus ("demo", "hdm05", "bandai") or a folder with --pattern / --index."""
+    from .corpus import load_bandai, load_corpus, load_hdm05
+    from .synth import write_corpus
+
+    spec = _spec(args)
+    if name == "demo":
+        folder = workdir / "demo-corpus"
+        write_corpus(folder, n_people=args.people, seed=args.seed)
+        return load_corpus(folder, pattern="{subject}_{action}.bvh", spec=spec), folder
+    if name == "hdm05":
+        return load_hdm05(spec=spec), None
+    if name == "bandai":
+        return load_bandai(spec=spec), None
+    folder = Path(name)
+    if not folder.is_dir():
+        raise SystemExit(f"mocaptensor: corpus {name!r} is neither one of {CORPORA} nor a folder")
+    if not args.pattern and not args.index:
+        raise SystemExit("mocaptensor: a corpus folder needs --pattern or --index")
+    corpus = load_corpus(folder, pattern=args.pattern, index_csv=args.index, spec=spec)
+    return corpus, folder
+
+
+def _confusion_text(confusion: np.ndarray, labels) -> str:
+    width = max(6, max(len(str(lab)) for lab in labels) + 1)
+    head = " " * width + "".join(f"{str(lab)[:width - 1]:>{width}}" for lab in labels)
+    rows = [head]
+    for lab, row in zip(labels, confusion):
+        rows.append(f"{str(lab)[:width - 1]:>{width}}" + "".join(f"{v:>{width}d}" for v in row))
+    return "\n".join(rows)
+
+
+def _evaluate(corpus, args, out: Path, title: str):
+    from . import leave_one_subject_out
+    from .render import plot_confusion
+
+    labels = [corpus.actions[a] for a in corpus.take_actions]
+    subjects = [corpus.subjects[s] for s in corpus.take_subjects]
+    t0 = time.perf_counter()
+    res = leave_one_subject_out(
+        corpus.take_vectors,
+        subjects,
+        labels,
+        criterion=args.criterion,
+        path=args.path,
+        every_take=True,
+        progress=not args.quiet,
+    )
+    seconds = time.perf_counter() - t0
+    n = len(res.predictions)
+    z = 1.96
+    p = res.accuracy
+    half = z * np.sqrt(p * (1 - p) / n) if n else 0.0
+    print(f"{title}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, T = {corpus.shape[2]}")
+    print(
+        f"leave-one-subject-out accuracy {100 * p:.1f}% ({int(round(p * n))}/{n} queries; "
+        f"95% CI +-{100 * half:.1f}), chance {100 / len(res.classes):.1f}%, {seconds:.2f} s"
+    )
+    print("confusion (rows: true action, columns: recognized action):")
+    print(_confusion_text(np.asarray(res.confusion), list(res.classes)))
+    out.mkdir(parents=True, exist_ok=True)
+    png = out / "confusion.png"
+    plot_confusion(np.asarray(res.confusion), list(res.classes), png, title=title)
+    print(f"wrote {png}")
+    return res
+
+
+def cmd_demo(args) -> int:
+    from . import device_info
+    from .corpus import read_motion
+    from .render import render_side_by_side
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    info = device_info()
+    print(f"OpenCL device: {info.get('platform')} / {info.get('device')}")
+    corpus, folder = _load("demo", args, out)
+    print(f"synthesized {corpus.n_takes} BVH walks in {folder}")
+    res = _evaluate(corpus, args, out, "demo corpus (synthetic gait, Unuma et al. 1995 style)")
+    # one query and the known motion it was matched with, side by side (the paper's Figs. 2-3)
+    subject, truth, predicted, nearest = res.predictions[0]
+    query_path = Path(corpus.cell_takes[corpus.subjects.index(subject)][
+        corpus.actions.index(truth)][0])
+    match_path = Path(corpus.cell_takes[corpus.subjects.index(nearest)][
+        corpus.actions.index(predicted)][0])
+    png = out / "query_and_match.png"
+    render_side_by_side(
+        read_motion(query_path),
+        read_motion(match_path),
+        png,
+        titles=(f"query: {subject} {truth} (held out)", f"match: {nearest} {predicted}"),
+    )
+    print(f"wrote {png}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    with tempfile.TemporaryDirectory() as tmp:
+        corpus, _ = _load(args.corpus, args, Path(tmp))
+        _evaluate(corpus, args, Path(args.out), args.corpus)
+    return 0
+
+
+def cmd_recognize(args) -> int:
+    from . import MotionRecognizer
+    from .corpus import read_motion
+    from .features import features
+
+    with tempfile.TemporaryDirectory() as tmp:
+        corpus, _ = _load(args.corpus, args, Path(tmp))
+    model = MotionRecognizer(criterion=args.criterion, path=args.path)
+    model.fit(
+        corpus.take_vectors,
+        [corpus.subjects[s] for s in corpus.take_subjects],
+        [corpus.actions[a] for a in corpus.take_actions],
+    )
+    for f in args.files:
+        vec = features(read_motion(Path(f), asf=args.asf), corpus.spec)
+        if vec.shape[0] != corpus.shape[2]:
+            raise SystemExit(
+                f"mocaptensor: {f}: {vec.shape[0]} features, the corpus has {corpus.shape[2]} "
+                "(different skeleton or channels)"
+            )
+        r = model.recognize(vec)
+        print(f"{f}: action {r.action} (nearest subject {r.subject})")
+    return 0
+
+
+def cmd_info(args) -> int:
+    from . import device_info, list_devices
+
+    for d in list_devices():
+        print(f"{d['platform']} / {d['device']} / {d['version']} / {d['compute_units']} units")
+    try:
+        info = device_info()
+        print(f"default device: {info['platform']} / {info['device']}")
+    except Exception as e:  # noqa: BLE001 - report any device failure as text
+        print(f"no usable device: {e}")
+        return 1
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="mocaptensor", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def common(sp):
+        sp.add_argument("--criterion", default="relative", choices=("relative", "frobenius"))
+        sp.add_argument("--path", default="fast", choices=("fast", "literal"))
+        sp.add_argument("--frames", type=int, default=64, help="frames after resampling")
+        sp.add_argument(
+            "--representation", default="euler", choices=("euler", "sincos", "rotvec")
+        )
+        sp.add_argument("--people", type=int, default=10, help="people in the demo corpus")
+        sp.add_argument("--seed", type=int, default=0, help="seed of the demo corpus")
+        sp.add_argument("--pattern", help='file name pattern, e.g. "{subject}_{action}.bvh"')
+        sp.add_argument("--index", help="index CSV with path,subject,action")
+        sp.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    d = sub.add_parser("demo", help="synthesize a corpus, evaluate it, draw a query and its match")
+    common(d)
+    d.add_argument("--out", default="demo-output")
+    d.set_defaults(func=cmd_demo)
+    e = sub.add_parser("evaluate", help="leave-one-subject-out on a corpus")
+    e.add_argument("corpus", help=f"one of {CORPORA} or a folder (with --pattern or --index)")
+    common(e)
+    e.add_argument("--out", default="evaluate-output")
+    e.set_defaults(func=cmd_evaluate)
+    r = sub.add_parser("recognize", help="recognize motion files against a corpus")
+    r.add_argument("files", nargs="+")
+    r.add_argument("--corpus", required=True)
+    r.add_argument("--asf", help="ASF skeleton for AMC files")
+    common(r)
+    r.set_defaults(func=cmd_recognize)
+    i = sub.add_parser("info", help="OpenCL platforms and devices")
+    i.set_defaults(func=cmd_info)
+    args = p.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
