@@ -1,0 +1,642 @@
+// core.cpp - mocaptensor._core, the pybind11 extension over libmocaptensor.
+//
+// The bindings only marshal: they validate shapes (ValueError naming the
+// argument and its shape), allocate every output array while holding the GIL,
+// release the GIL around the C call, and map the status to an exception:
+// MCT_ERR_INVALID_ARG / MCT_ERR_RANK / MCT_ERR_OVERFLOW -> ValueError with the
+// context's detail, everything else -> mocaptensor.Error (status, status_name,
+// detail). Inputs are py::array_t<double, c_style | forcecast>, so float64
+// C-contiguous arrays reach the library without a copy.
+//
+// A context's OpenCL queue, kernels and last-error buffer are not safe to use
+// from two threads at once, so every call on a context holds that context's
+// mutex (taken after the GIL is released, never the other way round).
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/eval.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "mocaptensor.h"
+
+namespace py = pybind11;
+
+namespace {
+
+using darray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// The Python class mocaptensor.Error; created once in the module init and
+// intentionally never released (it lives as long as the interpreter).
+PyObject *g_error = nullptr;
+
+// ---------------------------------------------------------------------------
+// errors
+// ---------------------------------------------------------------------------
+
+[[noreturn]] void raise_value(const std::string &msg) { throw py::value_error(msg); }
+
+[[noreturn]] void raise_status(mct_status st, const std::string &detail) {
+    const char *name = mct_status_string(st);
+    if (st == MCT_ERR_INVALID_ARG || st == MCT_ERR_RANK || st == MCT_ERR_OVERFLOW)
+        raise_value(detail.empty() ? std::string(name) : detail);
+    py::object cls = py::reinterpret_borrow<py::object>(g_error);
+    py::object exc = cls(static_cast<int>(st), name, detail);
+    PyErr_SetObject(g_error, exc.ptr());
+    throw py::error_already_set();
+}
+
+// ---------------------------------------------------------------------------
+// contexts
+// ---------------------------------------------------------------------------
+
+struct Context {
+    mct_context *ctx = nullptr;
+    std::mutex mu;
+    Context() = default;
+    Context(const Context &) = delete;
+    Context &operator=(const Context &) = delete;
+    ~Context() { mct_context_destroy(ctx); }
+};
+using ContextPtr = std::shared_ptr<Context>;
+
+ContextPtr make_context(const std::optional<std::string> &platform,
+                        const std::optional<std::string> &device,
+                        const std::optional<std::string> &kernel_dir) {
+    auto c = std::make_shared<Context>();
+    mct_context_options o = mct_context_options_default();
+    o.platform = platform ? platform->c_str() : nullptr;
+    o.device = device ? device->c_str() : nullptr;
+    o.kernel_dir = kernel_dir ? kernel_dir->c_str() : nullptr;
+    char detail[2048] = {0};
+    mct_status st;
+    {
+        py::gil_scoped_release nogil;
+        st = mct_context_create(&o, &c->ctx, detail, sizeof detail);
+    }
+    if (st != MCT_OK) raise_status(st, detail);
+    return c;
+}
+
+// The process-wide default context, created on first use (under the GIL, so
+// once) and never destroyed: tearing OpenCL down from a static destructor at
+// exit can run after the ICD has unloaded.
+ContextPtr default_context() {
+    static ContextPtr *def = nullptr;
+    if (!def) def = new ContextPtr(make_context(std::nullopt, std::nullopt, std::nullopt));
+    return *def;
+}
+
+ContextPtr resolve(const py::object &context) {
+    if (context.is_none()) return default_context();
+    try {
+        return context.cast<ContextPtr>();
+    } catch (const py::cast_error &) {
+        throw py::type_error("context: expected a mocaptensor.Context or None, got " +
+                             std::string(py::str(py::type::of(context).attr("__name__"))));
+    }
+}
+
+// Run f(mct_context *) without the GIL and under the context's mutex; raise on failure.
+template <class F>
+void call(Context &c, F &&f) {
+    mct_status st;
+    std::string detail;
+    {
+        py::gil_scoped_release nogil;
+        std::lock_guard<std::mutex> lock(c.mu);
+        st = f(c.ctx);
+        if (st != MCT_OK) detail = mct_context_last_error(c.ctx);
+    }
+    if (st != MCT_OK) raise_status(st, detail);
+}
+
+py::dict info_dict(const mct_device_info &i) {
+    py::dict d;
+    d["platform"] = std::string(i.platform);
+    d["device"] = std::string(i.device);
+    d["version"] = std::string(i.version);
+    d["driver"] = std::string(i.driver);
+    d["compute_units"] = i.compute_units;
+    d["global_mem_bytes"] = i.global_mem_bytes;
+    d["is_cpu"] = static_cast<bool>(i.is_cpu);
+    return d;
+}
+
+// ---------------------------------------------------------------------------
+// shapes
+// ---------------------------------------------------------------------------
+
+std::string shape_str(const std::vector<size_t> &s) {
+    std::ostringstream o;
+    o << "(";
+    for (size_t k = 0; k < s.size(); k++) o << (k ? ", " : "") << s[k];
+    o << (s.size() == 1 ? ",)" : ")");
+    return o.str();
+}
+
+std::vector<size_t> shape_of(const py::array &a) {
+    std::vector<size_t> s(static_cast<size_t>(a.ndim()));
+    for (size_t k = 0; k < s.size(); k++) s[k] = static_cast<size_t>(a.shape(static_cast<py::ssize_t>(k)));
+    return s;
+}
+
+std::vector<py::ssize_t> pyshape(const std::vector<size_t> &s) {
+    return std::vector<py::ssize_t>(s.begin(), s.end());
+}
+
+// A tensor argument: order 1..MCT_MAX_ORDER, no empty mode.
+std::vector<size_t> tensor_shape(const darray &x, const char *name) {
+    std::vector<size_t> s = shape_of(x);
+    if (s.empty() || s.size() > MCT_MAX_ORDER)
+        raise_value(std::string(name) + ": expected a tensor of order 1 to " +
+                    std::to_string(MCT_MAX_ORDER) + ", got shape " + shape_str(s));
+    for (size_t v : s)
+        if (v == 0) raise_value(std::string(name) + ": expected no empty mode, got shape " + shape_str(s));
+    return s;
+}
+
+size_t check_mode(long long mode, size_t order, const std::string &name) {
+    long long n = static_cast<long long>(order);
+    if (mode < -n || mode >= n)
+        raise_value(name + ": " + std::to_string(mode) + " is out of range for a tensor of order " +
+                    std::to_string(order));
+    return static_cast<size_t>(mode < 0 ? mode + n : mode);
+}
+
+size_t product_except(const std::vector<size_t> &s, size_t mode) {
+    size_t p = 1;
+    for (size_t k = 0; k < s.size(); k++)
+        if (k != mode) p *= s[k];
+    return p;
+}
+
+mct_unfold_order parse_order(const std::string &order) {
+    if (order == "numpy") return MCT_UNFOLD_NUMPY;
+    if (order == "cyclic") return MCT_UNFOLD_CYCLIC;
+    raise_value("order: expected 'numpy' or 'cyclic', got '" + order + "'");
+}
+
+mct_recognizer_options recognizer_options(const std::string &criterion, const std::string &path,
+                                          double floor, double rank_tol) {
+    mct_recognizer_options o = mct_recognizer_options_default();
+    if (criterion == "relative")
+        o.criterion = MCT_CRITERION_RELATIVE;
+    else if (criterion == "frobenius")
+        o.criterion = MCT_CRITERION_FROBENIUS;
+    else
+        raise_value("criterion: expected 'relative' or 'frobenius', got '" + criterion + "'");
+    if (path == "fast")
+        o.path = MCT_PATH_FAST;
+    else if (path == "literal")
+        o.path = MCT_PATH_LITERAL;
+    else
+        raise_value("path: expected 'fast' or 'literal', got '" + path + "'");
+    if (!(std::isfinite(floor) && floor >= 0))
+        raise_value("floor: expected a finite number >= 0, got " + std::string(py::str(py::float_(floor))));
+    if (!(rank_tol >= 0 && rank_tol < 1))
+        raise_value("rank_tol: expected a number in [0, 1), got " +
+                    std::string(py::str(py::float_(rank_tol))));
+    o.floor = floor;
+    o.rank_tol = rank_tol;
+    return o;
+}
+
+std::vector<size_t> database_shape(const darray &d, size_t min_m) {
+    std::vector<size_t> s = shape_of(d);
+    bool ok = s.size() == 3 && s[0] >= min_m && s[1] > 0 && s[2] > 0;
+    if (!ok)
+        raise_value(std::string("D: expected shape (M, N, T)") +
+                    (min_m > 1 ? " with M >= " + std::to_string(min_m) + " subjects" : "") +
+                    ", got " + shape_str(s));
+    return s;
+}
+
+py::array_t<int64_t> to_int64(const std::vector<size_t> &v, const std::vector<size_t> &shape) {
+    py::array_t<int64_t> out(pyshape(shape));
+    int64_t *p = out.mutable_data();
+    for (size_t k = 0; k < v.size(); k++) p[k] = static_cast<int64_t>(v[k]);
+    return out;
+}
+
+// ---------------------------------------------------------------------------
+// tensor operations
+// ---------------------------------------------------------------------------
+
+py::array_t<double> unfold(const darray &x, long long mode, const std::string &order,
+                           const py::object &context) {
+    auto s = tensor_shape(x, "x");
+    size_t m = check_mode(mode, s.size(), "mode");
+    mct_unfold_order uo = parse_order(order);
+    ContextPtr c = resolve(context);
+    py::array_t<double> out(pyshape({s[m], product_except(s, m)}));
+    const double *xp = x.data();
+    double *op = out.mutable_data();
+    call(*c, [&](mct_context *ctx) { return mct_unfold(ctx, xp, s.data(), s.size(), m, uo, op); });
+    return out;
+}
+
+py::array_t<double> fold(const darray &mat, long long mode, const std::vector<long long> &shape,
+                         const std::string &order, const py::object &context) {
+    if (shape.empty() || shape.size() > MCT_MAX_ORDER)
+        raise_value("shape: expected 1 to " + std::to_string(MCT_MAX_ORDER) + " sizes, got " +
+                    std::to_string(shape.size()));
+    std::vector<size_t> s;
+    for (long long v : shape) {
+        if (v < 1) {
+            std::ostringstream o;
+            o << "shape: expected sizes >= 1, got (";
+            for (size_t k = 0; k < shape.size(); k++) o << (k ? ", " : "") << shape[k];
+            o << (shape.size() == 1 ? ",)" : ")");
+            raise_value(o.str());
+        }
+        s.push_back(static_cast<size_t>(v));
+    }
+    size_t m = check_mode(mode, s.size(), "mode");
+    mct_unfold_order uo = parse_order(order);
+    std::vector<size_t> want = {s[m], product_except(s, m)};
+    if (shape_of(mat) != want)
+        raise_value("mat: expected shape " + shape_str(want) + " (the mode-" + std::to_string(m) +
+                    " unfolding of a tensor of shape " + shape_str(s) + "), got " +
+                    shape_str(shape_of(mat)));
+    ContextPtr c = resolve(context);
+    py::array_t<double> out(pyshape(s));
+    const double *mp = mat.data();
+    double *op = out.mutable_data();
+    call(*c, [&](mct_context *ctx) { return mct_fold(ctx, mp, s.data(), s.size(), m, uo, op); });
+    return out;
+}
+
+// Rows of the factor after checking that it fits mode `m` of shape `s`.
+size_t factor_rows(const darray &u, const std::vector<size_t> &s, size_t m, bool transpose,
+                   const std::string &name) {
+    auto us = shape_of(u);
+    size_t axis = transpose ? 0 : 1;
+    if (us.size() != 2 || us[axis] != s[m] || us[1 - axis] == 0)
+        raise_value(name + ": expected shape " +
+                    (transpose ? "(" + std::to_string(s[m]) + ", R)" : "(R, " + std::to_string(s[m]) + ")") +
+                    " with R >= 1 for mode " + std::to_string(m) + " of a tensor of shape " +
+                    shape_str(s) + (transpose ? " (transpose=True)" : "") + ", got " + shape_str(us));
+    return us[1 - axis];
+}
+
+py::array_t<double> mode_dot(const darray &x, const darray &u, long long mode, bool transpose,
+                             const py::object &context) {
+    auto s = tensor_shape(x, "x");
+    size_t m = check_mode(mode, s.size(), "mode");
+    size_t rows = factor_rows(u, s, m, transpose, "matrix");
+    ContextPtr c = resolve(context);
+    auto ys = s;
+    ys[m] = rows;
+    py::array_t<double> out(pyshape(ys));
+    const double *xp = x.data(), *up = u.data();
+    double *op = out.mutable_data();
+    call(*c, [&](mct_context *ctx) {
+        return mct_mode_dot(ctx, xp, s.data(), s.size(), m, up, rows, transpose ? 1 : 0, op);
+    });
+    return out;
+}
+
+py::array_t<double> multi_mode_dot(const darray &x, const std::vector<darray> &matrices,
+                                   const std::optional<std::vector<long long>> &modes, bool transpose,
+                                   const py::object &context) {
+    auto s = tensor_shape(x, "x");
+    std::vector<size_t> ms;
+    if (modes) {
+        if (modes->size() != matrices.size())
+            raise_value("modes: expected one mode per matrix (" + std::to_string(matrices.size()) +
+                        "), got " + std::to_string(modes->size()));
+        for (size_t k = 0; k < modes->size(); k++)
+            ms.push_back(check_mode((*modes)[k], s.size(), "modes[" + std::to_string(k) + "]"));
+    } else {
+        if (matrices.size() > s.size())
+            raise_value("matrices: expected at most " + std::to_string(s.size()) +
+                        " matrices for a tensor of shape " + shape_str(s) + ", got " +
+                        std::to_string(matrices.size()));
+        for (size_t k = 0; k < matrices.size(); k++) ms.push_back(k);
+    }
+    for (size_t a = 0; a < ms.size(); a++)
+        for (size_t b = a + 1; b < ms.size(); b++)
+            if (ms[a] == ms[b])
+                raise_value("modes: expected distinct modes, mode " + std::to_string(ms[a]) +
+                            " appears twice");
+    if (matrices.empty()) {
+        py::array_t<double> out(pyshape(s));
+        std::copy(x.data(), x.data() + x.size(), out.mutable_data());
+        return out;
+    }
+    std::vector<size_t> rows;
+    std::vector<const double *> ptrs;
+    auto ys = s;
+    for (size_t k = 0; k < matrices.size(); k++) {
+        rows.push_back(factor_rows(matrices[k], s, ms[k], transpose,
+                                   "matrices[" + std::to_string(k) + "]"));
+        ptrs.push_back(matrices[k].data());
+        ys[ms[k]] = rows.back();
+    }
+    ContextPtr c = resolve(context);
+    py::array_t<double> out(pyshape(ys));
+    const double *xp = x.data();
+    double *op = out.mutable_data();
+    call(*c, [&](mct_context *ctx) {
+        return mct_multi_mode_dot(ctx, xp, s.data(), s.size(), ms.data(), ms.size(), ptrs.data(),
+                                  rows.data(), transpose ? 1 : 0, op, nullptr);
+    });
+    return out;
+}
+
+py::array_t<double> unfolding_gram(const darray &x, long long mode, const py::object &context) {
+    auto s = tensor_shape(x, "x");
+    size_t m = check_mode(mode, s.size(), "mode");
+    ContextPtr c = resolve(context);
+    py::array_t<double> out(pyshape({s[m], s[m]}));
+    const double *xp = x.data();
+    double *op = out.mutable_data();
+    call(*c, [&](mct_context *ctx) { return mct_unfolding_gram(ctx, xp, s.data(), s.size(), m, op); });
+    return out;
+}
+
+py::array_t<double> fibre_gram(const darray &x, long long mode, const py::object &context) {
+    auto s = tensor_shape(x, "x");
+    size_t m = check_mode(mode, s.size(), "mode");
+    size_t f = product_except(s, m);
+    ContextPtr c = resolve(context);
+    py::array_t<double> out(pyshape({f, f}));
+    const double *xp = x.data();
+    double *op = out.mutable_data();
+    call(*c, [&](mct_context *ctx) { return mct_fibre_gram(ctx, xp, s.data(), s.size(), m, op); });
+    return out;
+}
+
+// ---------------------------------------------------------------------------
+// HOSVD
+// ---------------------------------------------------------------------------
+
+struct HosvdDeleter {
+    void operator()(mct_hosvd *h) const { mct_hosvd_destroy(h); }
+};
+
+py::tuple hosvd(const darray &x, const py::object &rank, const std::optional<double> &tol,
+                const std::string &method, const py::object &context) {
+    auto s = tensor_shape(x, "x");
+    const size_t order = s.size();
+    std::vector<size_t> ranks(order, 0);
+    bool have_rank = !rank.is_none();
+    if (have_rank) {
+        std::vector<py::object> items;
+        if (py::isinstance<py::int_>(rank) || py::hasattr(rank, "__index__")) {
+            items.assign(order, rank);
+        } else {
+            for (py::handle h : rank) items.push_back(py::reinterpret_borrow<py::object>(h));
+            if (items.size() != order)
+                raise_value("rank: expected " + std::to_string(order) + " entries for x of shape " +
+                            shape_str(s) + ", got " + std::to_string(items.size()));
+        }
+        for (size_t k = 0; k < order; k++) {
+            if (items[k].is_none()) continue;
+            long long r = items[k].cast<long long>();
+            if (r < 1)
+                raise_value("rank[" + std::to_string(k) + "]: expected an int >= 1 or None, got " +
+                            std::to_string(r));
+            ranks[k] = static_cast<size_t>(r);
+        }
+    }
+    mct_hosvd_options o = mct_hosvd_options_default();
+    o.rank = have_rank ? ranks.data() : nullptr;
+    if (tol) {
+        if (!(*tol > 0 && *tol < 1))
+            raise_value("tol: expected a number in (0, 1) or None, got " +
+                        std::string(py::str(py::float_(*tol))));
+        o.tol = *tol;
+    }
+    if (method == "auto")
+        o.method = MCT_FACTOR_AUTO;
+    else if (method == "gram")
+        o.method = MCT_FACTOR_GRAM;
+    else if (method == "svd")
+        o.method = MCT_FACTOR_SVD;
+    else
+        raise_value("method: expected 'auto', 'gram' or 'svd', got '" + method + "'");
+    ContextPtr c = resolve(context);
+    mct_hosvd *raw = nullptr;
+    const double *xp = x.data();
+    call(*c, [&](mct_context *ctx) { return mct_hosvd_compute(ctx, xp, s.data(), order, &o, &raw); });
+    std::unique_ptr<mct_hosvd, HosvdDeleter> h(raw);
+
+    std::vector<size_t> r(order);
+    mct_hosvd_ranks(h.get(), r.data());
+    py::array_t<double> core(pyshape(r));
+    py::list factors, svals;
+    mct_status st = mct_hosvd_core(h.get(), core.mutable_data());
+    for (size_t m = 0; st == MCT_OK && m < order; m++) {
+        py::array_t<double> u(pyshape({s[m], r[m]}));
+        st = mct_hosvd_factor(h.get(), m, u.mutable_data());
+        if (st != MCT_OK) break;
+        size_t j = product_except(s, m), count = 0;
+        std::vector<double> sv(std::min(s[m], j));
+        st = mct_hosvd_singular_values(h.get(), m, sv.data(), &count);
+        if (st != MCT_OK) break;
+        py::array_t<double> sa(static_cast<py::ssize_t>(count));
+        std::copy(sv.begin(), sv.begin() + static_cast<std::ptrdiff_t>(count), sa.mutable_data());
+        factors.append(u);
+        svals.append(sa);
+    }
+    if (st != MCT_OK) raise_status(st, "reading the HOSVD result");
+    return py::make_tuple(core, factors, svals);
+}
+
+// ---------------------------------------------------------------------------
+// recognizer
+// ---------------------------------------------------------------------------
+
+struct Recognizer {
+    ContextPtr ctx;
+    mct_recognizer *r = nullptr;
+    size_t m = 0, n = 0, t = 0;
+    std::string criterion, path;
+    double floor = 0, rank_tol = 0;
+
+    Recognizer(const darray &d, const std::string &criterion_, const std::string &path_,
+               double floor_, double rank_tol_, const py::object &context)
+        : criterion(criterion_), path(path_), floor(floor_), rank_tol(rank_tol_) {
+        auto s = database_shape(d, 1);
+        m = s[0];
+        n = s[1];
+        t = s[2];
+        mct_recognizer_options o = recognizer_options(criterion, path, floor, rank_tol);
+        ctx = resolve(context);
+        const double *dp = d.data();
+        call(*ctx, [&](mct_context *c) { return mct_recognizer_create(c, dp, m, n, t, &o, &r); });
+    }
+    Recognizer(const Recognizer &) = delete;
+    Recognizer &operator=(const Recognizer &) = delete;
+    ~Recognizer() {
+        if (!r) return;
+        std::lock_guard<std::mutex> lock(ctx->mu);
+        mct_recognizer_destroy(r);
+    }
+
+    py::tuple ranks() const {
+        size_t rk[3];
+        mct_recognizer_ranks(r, rk);
+        return py::make_tuple(rk[0], rk[1], rk[2]);
+    }
+
+    py::tuple recognize(const darray &queries) {
+        auto qs = shape_of(queries);
+        bool single = qs.size() == 1;
+        if (!((qs.size() == 1 || qs.size() == 2) && qs.back() == t && (single || qs[0] > 0)))
+            raise_value("queries: expected shape (Q, " + std::to_string(t) + ") or (" +
+                        std::to_string(t) + ",), got " + shape_str(qs));
+        size_t q = single ? 1 : qs[0];
+        std::vector<size_t> ss = single ? std::vector<size_t>{m, n} : std::vector<size_t>{q, m, n};
+        py::array_t<double> scores(pyshape(ss));
+        std::vector<size_t> best(2 * q);
+        const double *qp = queries.data();
+        double *sp = scores.mutable_data();
+        size_t *bp = best.data();
+        call(*ctx, [&](mct_context *) { return mct_recognize(r, qp, q, sp, bp); });
+        auto bs = single ? std::vector<size_t>{2} : std::vector<size_t>{q, 2};
+        return py::make_tuple(scores, to_int64(best, bs));
+    }
+};
+
+py::tuple leave_one_subject_out(const darray &d, const std::string &criterion,
+                                const std::string &path, double floor, double rank_tol,
+                                const py::object &context) {
+    auto s = database_shape(d, 2);
+    size_t m = s[0], n = s[1], t = s[2];
+    mct_recognizer_options o = recognizer_options(criterion, path, floor, rank_tol);
+    ContextPtr c = resolve(context);
+    double accuracy = 0;
+    std::vector<size_t> confusion(n * n), predicted(m * n * 2);
+    const double *dp = d.data();
+    call(*c, [&](mct_context *ctx) {
+        return mct_leave_one_subject_out(ctx, dp, m, n, t, &o, &accuracy, confusion.data(),
+                                         predicted.data());
+    });
+    return py::make_tuple(accuracy, to_int64(confusion, {n, n}), to_int64(predicted, {m, n, 2}));
+}
+
+const char *kErrorClass = R"PY(
+class Error(RuntimeError):
+    """A failure of the OpenCL device or of the C library (not of the arguments).
+
+    Attributes
+    ----------
+    status : int
+        The negative ``mct_status`` code.
+    status_name : str
+        Its fixed text (``mct_status_string``), e.g. ``"no matching OpenCL device"``.
+    detail : str
+        The library's detail of the failed call (OpenCL error codes, build logs).
+    """
+
+    def __init__(self, status, status_name, detail):
+        super().__init__(status, status_name, detail)
+        self.status = status
+        self.status_name = status_name
+        self.detail = detail
+
+    def __str__(self):
+        if self.detail:
+            return f"{self.status_name} (status {self.status}): {self.detail}"
+        return f"{self.status_name} (status {self.status})"
+)PY";
+
+}  // namespace
+
+PYBIND11_MODULE(_core, mod) {
+    mod.doc() = "Compiled core of mocaptensor (OpenCL tensor kernels, HOSVD, recognizer); "
+                "use the functions of the mocaptensor package instead.";
+
+    py::dict ns;
+    ns["__builtins__"] = py::module_::import("builtins");
+    ns["__name__"] = "mocaptensor";
+    py::exec(kErrorClass, ns);
+    g_error = ns["Error"].ptr();
+    Py_INCREF(g_error);
+    mod.attr("Error") = ns["Error"];
+
+    py::dict statuses;
+    for (int s = 0; s >= -10; s--) statuses[py::int_(s)] = mct_status_string(static_cast<mct_status>(s));
+    mod.attr("STATUS_NAMES") = statuses;
+    mod.attr("__version__") = mct_version_string();
+    mod.attr("MAX_ORDER") = MCT_MAX_ORDER;
+    mod.def("status_string", [](int s) { return std::string(mct_status_string(static_cast<mct_status>(s))); },
+            py::arg("status"), "Fixed text of an mct_status code.");
+
+    py::class_<Context, ContextPtr>(mod, "Context",
+                                    "An OpenCL device with fp64, its queue and its built programs.")
+        .def(py::init(&make_context), py::arg("platform") = py::none(),
+             py::arg("device") = py::none(), py::arg("kernel_dir") = py::none(),
+             "Open the first OpenCL device with fp64 whose platform and device names contain the "
+             "given substrings (case-insensitive; None accepts any, then MCT_DEVICE applies). "
+             "kernel_dir: a folder of .cl sources to use instead of the embedded ones.")
+        .def("info", [](const Context &c) {
+            mct_device_info i;
+            mct_context_device_info(c.ctx, &i);
+            return info_dict(i);
+        }, "dict with platform, device, version, driver, compute_units, global_mem_bytes, is_cpu.")
+        .def("__repr__", [](const Context &c) {
+            mct_device_info i;
+            mct_context_device_info(c.ctx, &i);
+            return "<mocaptensor.Context " + std::string(i.platform) + " / " + std::string(i.device) + ">";
+        });
+
+    mod.def("default_context", &default_context,
+            "The process-wide context, created on first use (honours MCT_DEVICE).");
+    mod.def("list_devices", []() {
+        size_t count = 0;
+        mct_status st = mct_list_devices(nullptr, 0, &count);
+        if (st != MCT_OK) raise_status(st, "mct_list_devices");
+        std::vector<mct_device_info> infos(count);
+        if (count) st = mct_list_devices(infos.data(), count, &count);
+        if (st != MCT_OK) raise_status(st, "mct_list_devices");
+        py::list out;
+        for (size_t k = 0; k < std::min(count, infos.size()); k++) out.append(info_dict(infos[k]));
+        return out;
+    }, "Every OpenCL device of every platform (also those without fp64), as info dicts.");
+
+    const auto ctx_arg = py::arg("context") = py::none();
+    mod.def("unfold", &unfold, py::arg("x"), py::arg("mode"), py::arg("order") = "numpy", ctx_arg);
+    mod.def("fold", &fold, py::arg("mat"), py::arg("mode"), py::arg("shape"),
+            py::arg("order") = "numpy", ctx_arg);
+    mod.def("mode_dot", &mode_dot, py::arg("x"), py::arg("matrix"), py::arg("mode"),
+            py::arg("transpose") = false, ctx_arg);
+    mod.def("multi_mode_dot", &multi_mode_dot, py::arg("x"), py::arg("matrices"),
+            py::arg("modes") = py::none(), py::arg("transpose") = false, ctx_arg);
+    mod.def("unfolding_gram", &unfolding_gram, py::arg("x"), py::arg("mode"), ctx_arg);
+    mod.def("fibre_gram", &fibre_gram, py::arg("x"), py::arg("mode"), ctx_arg);
+    mod.def("hosvd", &hosvd, py::arg("x"), py::arg("rank") = py::none(), py::arg("tol") = py::none(),
+            py::arg("method") = "auto", ctx_arg,
+            "Returns (core, factors, singular_values).");
+
+    py::class_<Recognizer>(mod, "Recognizer", "The paper's recognizer over a database D (M, N, T).")
+        .def(py::init<const darray &, const std::string &, const std::string &, double, double,
+                      const py::object &>(),
+             py::arg("D"), py::arg("criterion") = "relative", py::arg("path") = "fast",
+             py::arg("floor") = 1e-12, py::arg("rank_tol") = 1e-10, ctx_arg)
+        .def_property_readonly("ranks", &Recognizer::ranks, "The database core's shape (r1, r2, r3).")
+        .def_property_readonly("shape", [](const Recognizer &r) { return py::make_tuple(r.m, r.n, r.t); })
+        .def_readonly("criterion", &Recognizer::criterion)
+        .def_readonly("path", &Recognizer::path)
+        .def_readonly("floor", &Recognizer::floor)
+        .def_readonly("rank_tol", &Recognizer::rank_tol)
+        .def("recognize", &Recognizer::recognize, py::arg("queries"),
+             "queries (Q, T) -> (scores (Q, M, N), best (Q, 2) int64); (T,) -> ((M, N), (2,)).");
+
+    mod.def("leave_one_subject_out", &leave_one_subject_out, py::arg("D"),
+            py::arg("criterion") = "relative", py::arg("path") = "fast", py::arg("floor") = 1e-12,
+            py::arg("rank_tol") = 1e-10, ctx_arg,
+            "Returns (accuracy, confusion (N, N) int64, predicted (M, N, 2) int64).");
+}
