@@ -74,7 +74,7 @@ def _evaluate(corpus, args, out: Path, title: str):
     half = z * np.sqrt(p * (1 - p) / n) if n else 0.0
     print(f"{title}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, T = {corpus.shape[2]}")
     print(
-        f"leave-one-subject-out accuracy {100 * p:.1f}% ({int(round(p * n))}/{n} queries; "
+        f"leave-one-subject-out accuracy {100 * p:.1f}% ({round(p * n)}/{n} queries; "
         f"95% CI +-{100 * half:.1f}), chance {100 / len(res.classes):.1f}%, {seconds:.2f} s"
     )
     print("confusion (rows: true action, columns: recognized action):")

@@ -422,7 +422,7 @@ def test_readme_python_examples_run():
     import re
 
     text = (_ROOT / "README.md").read_text(encoding="utf-8")
-    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL)
     assert blocks, "README.md has no ```python example"
     for k, code in enumerate(blocks):
-        exec(compile(code, f"README.md python block {k}", "exec"), {"__name__": "__readme__"})
+        exec(compile(code, f"README.md python block {k}", "exec"), {"__name__": "__readme__"})  # noqa: S102 - the README example is the code under test

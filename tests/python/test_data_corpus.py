@@ -4,6 +4,7 @@ import csv
 
 import numpy as np
 import pytest
+
 from mocaptensor.bvh import read_bvh, write_bvh
 from mocaptensor.corpus import (
     BANDAI_CONTENTS,
