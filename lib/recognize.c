@@ -227,13 +227,14 @@ static mct_status literal_query(mct_recognizer *r, const double *q, double *scor
     const size_t shape[3] = {r->m, r->n, r->t};
     const size_t dims[3] = {r->m, r->n, r->t};
     double *dp = malloc(K * T * sizeof(double)), *zn = malloc(L * sizeof(double));
-    double *f[3] = {NULL, NULL, NULL};
+    double *f[3] = {NULL, NULL, NULL}, *sign[3] = {NULL, NULL, NULL};
     const double *old[3] = {r->u1, r->u2, r->u3};
     mct_hosvd *h = NULL;
     MCT_CHECK(!dp || !zn, MCT_ERR_NOMEM, "literal path: malloc failed");
     for (int n = 0; n < 3; n++) {
         f[n] = malloc(dims[n] * r->r[n] * sizeof(double));
-        MCT_CHECK(!f[n], MCT_ERR_NOMEM, "literal path: malloc failed");
+        sign[n] = malloc(r->r[n] * sizeof(double));
+        MCT_CHECK(!f[n] || !sign[n], MCT_ERR_NOMEM, "literal path: malloc failed");
     }
     mct_hosvd_options ho = mct_hosvd_options_default();
     ho.method = MCT_FACTOR_SVD;
@@ -243,18 +244,14 @@ static mct_status literal_query(mct_recognizer *r, const double *q, double *scor
         memcpy(dp + k * T, q, T * sizeof(double));
         MCT_TRY(mct_hosvd_compute(ctx, dp, shape, 3, &ho, &h));
         MCT_TRY(mct_hosvd_core(h, zn));
-        double *sign[3] = {NULL, NULL, NULL};
         for (int n = 0; n < 3; n++) {
             MCT_TRY(mct_hosvd_factor(h, (size_t)n, f[n]));
-            sign[n] = malloc(r->r[n] * sizeof(double));
-            MCT_CHECK(!sign[n], MCT_ERR_NOMEM, "literal path: malloc failed");
             for (size_t c = 0; c < r->r[n]; c++)
                 sign[n][c] = align_sign(old[n], r->r[n], f[n], r->r[n], dims[n], c);
         }
         for (size_t a = 0, e = 0; a < r->r[0]; a++)
             for (size_t b = 0; b < r->r[1]; b++)
                 for (size_t c = 0; c < r->r[2]; c++, e++) zn[e] *= sign[0][a] * sign[1][b] * sign[2][c];
-        for (int n = 0; n < 3; n++) free(sign[n]);
         scores[k] = compare_host(r, zn);
         mct_hosvd_destroy(h);
         h = NULL;
@@ -263,7 +260,10 @@ cleanup:
     mct_hosvd_destroy(h);
     free(dp);
     free(zn);
-    for (int n = 0; n < 3; n++) free(f[n]);
+    for (int n = 0; n < 3; n++) {
+        free(f[n]);
+        free(sign[n]);
+    }
     return st;
 }
 
