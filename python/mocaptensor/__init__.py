@@ -56,6 +56,7 @@ from .motion import (
 )
 from .render import plot_confusion, render_side_by_side
 from .synth import EMOTIONS, gait_skeleton, synthesize_gait_corpus, write_corpus
+from .synthesis import MultilinearMotionModel, motion_from_features, synthesize_motions
 
 _CORE_NAMES = [
     "Context",
@@ -126,6 +127,7 @@ __all__ = [
     "LOSOTensorResult",
     "Motion",
     "MotionRecognizer",
+    "MultilinearMotionModel",
     "Prediction",
     "Recognition",
     "Skeleton",
@@ -151,6 +153,7 @@ __all__ = [
     "load_hdm05",
     "matrix_to_euler",
     "mode_dot",
+    "motion_from_features",
     "multi_mode_dot",
     "plot_confusion",
     "read_amc",
@@ -163,6 +166,7 @@ __all__ = [
     "render_side_by_side",
     "rotation_about",
     "synthesize_gait_corpus",
+    "synthesize_motions",
     "unfold",
     "unfolding_gram",
     "write_bvh",

@@ -1,4 +1,5 @@
-"""The ``mocaptensor`` command line: ``demo``, ``evaluate``, ``recognize`` and ``info``."""
+"""The ``mocaptensor`` command line: ``demo``, ``evaluate``, ``recognize``, ``synthesize`` and
+``info``."""
 
 from __future__ import annotations
 
@@ -147,6 +148,46 @@ def cmd_recognize(args) -> int:
     return 0
 
 
+def cmd_synthesize(args) -> int:
+    from .bvh import write_bvh
+    from .corpus import read_motion
+    from .features import features
+    from .render import render_side_by_side
+    from .synthesis import MultilinearMotionModel, synthesize_motions
+
+    with tempfile.TemporaryDirectory() as tmp:
+        corpus, _ = _load(args.corpus, args, Path(tmp))
+    keep = [i for i, s in enumerate(corpus.subjects) if s not in set(args.exclude)]
+    if not keep:
+        raise SystemExit("mocaptensor: --exclude leaves no subject in the corpus")
+    for name in [args.action, *(args.to or [])]:
+        if name not in corpus.actions:
+            raise SystemExit(f"mocaptensor: unknown action {name!r} (corpus: {corpus.actions})")
+    rank = None if args.rank is None else [None if r <= 0 else r for r in args.rank]
+    model = MultilinearMotionModel(rank=rank, ridge=args.ridge).fit(
+        corpus.tensor[keep], people=[corpus.subjects[i] for i in keep], actions=corpus.actions
+    )
+    motion = read_motion(Path(args.file), asf=args.asf)
+    if features(motion, corpus.spec).shape[0] != corpus.shape[2]:
+        raise SystemExit(f"mocaptensor: {args.file}: its channels differ from the corpus's")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = Path(args.file).stem
+    print(f"model: {len(keep)} subjects x {len(corpus.actions)} actions, core {model.core_.shape}")
+    for target, synth in synthesize_motions(
+        model, motion, args.action, corpus.spec, targets=args.to
+    ).items():
+        bvh = out / f"{stem}_as_{target}.bvh"
+        try:
+            write_bvh(bvh, synth)
+        except ValueError as e:
+            raise SystemExit(f"mocaptensor: {args.file}: cannot write BVH: {e}") from None
+        png = bvh.with_suffix(".png")
+        render_side_by_side(motion, synth, png, titles=(f"input: {args.action}", target))
+        print(f"wrote {bvh} and {png}")
+    return 0
+
+
 def cmd_info(args) -> int:
     from . import device_info, list_devices
 
@@ -193,6 +234,20 @@ def main(argv=None) -> int:
     r.add_argument("--asf", help="ASF skeleton for AMC files")
     common(r)
     r.set_defaults(func=cmd_recognize)
+    y = sub.add_parser(
+        "synthesize", help="synthesize a new person's other actions from one motion file"
+    )
+    y.add_argument("file", help="a motion (BVH, or AMC with --asf) of a person doing --action")
+    y.add_argument("--corpus", required=True)
+    y.add_argument("--action", required=True, help="the corpus action the file shows")
+    y.add_argument("--to", nargs="+", help="actions to synthesize (default: all others)")
+    y.add_argument("--exclude", nargs="+", default=[], help="corpus subjects to leave out")
+    y.add_argument("--rank", type=int, nargs=3, help="HOSVD ranks r1 r2 r3 (0: numerical)")
+    y.add_argument("--ridge", type=float, default=0.0, help="relative ridge of the signature")
+    y.add_argument("--asf", help="ASF skeleton for an AMC file")
+    common(y)
+    y.add_argument("--out", default="synthesize-output")
+    y.set_defaults(func=cmd_synthesize)
     i = sub.add_parser("info", help="OpenCL platforms and devices")
     i.set_defaults(func=cmd_info)
     args = p.parse_args(argv)
