@@ -39,7 +39,10 @@ def _load(name: str, args, workdir: Path):
         raise SystemExit(f"mocaptensor: corpus {name!r} is neither one of {CORPORA} nor a folder")
     if not args.pattern and not args.index:
         raise SystemExit("mocaptensor: a corpus folder needs --pattern or --index")
-    corpus = load_corpus(folder, pattern=args.pattern, index_csv=args.index, spec=spec)
+    index = args.index
+    if index and Path(index).is_file():  # relative to the current folder, else to the corpus's
+        index = Path(index).resolve()
+    corpus = load_corpus(folder, pattern=args.pattern, index_csv=index, spec=spec)
     return corpus, folder
 
 
@@ -216,7 +219,9 @@ def main(argv=None) -> int:
         sp.add_argument("--people", type=int, default=10, help="people in the demo corpus")
         sp.add_argument("--seed", type=int, default=0, help="seed of the demo corpus")
         sp.add_argument("--pattern", help='file name pattern, e.g. "{subject}_{action}.bvh"')
-        sp.add_argument("--index", help="index CSV with path,subject,action")
+        sp.add_argument(
+            "--index", help="index CSV with path,subject,action (paths relative to the folder)"
+        )
         sp.add_argument("--quiet", action="store_true", help="no progress bar")
 
     d = sub.add_parser("demo", help="synthesize a corpus, evaluate it, draw a query and its match")
@@ -251,7 +256,20 @@ def main(argv=None) -> int:
     i = sub.add_parser("info", help="OpenCL platforms and devices")
     i.set_defaults(func=cmd_info)
     args = p.parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except _user_errors() as e:
+        # a bad file, folder or argument (named in the message) or a device failure: no traceback
+        where = f"{e.filename}: {e.strerror}" if isinstance(e, OSError) and e.filename else e
+        print(f"mocaptensor: {where}", file=sys.stderr)
+        return 1
+
+
+def _user_errors() -> tuple:
+    """Exceptions that report bad input or a device failure: ValueError, OSError, Error."""
+    from . import _core
+
+    return (ValueError, OSError) + (() if _core is None else (_core.Error,))
 
 
 if __name__ == "__main__":
