@@ -3,8 +3,10 @@
  * Usage: bench_recognize [max_K]. The peers (TensorLy, NumPy) run in
  * benchmarks/bench_recognizer.py, which calls this library through Python in the
  * same run; this program gives the C-level breakdown and the cost model:
- *   t(query) ~ a * T * K  (pass over D)  +  b * K * (K^3)  (K candidate SVDs of K x (r3+1))
- * with K = M*N, fitted by least squares on the measured points.
+ *   t(query) ~ a T K  (the pass over D)  +  b K^3  (K candidates' secular-equation SVD
+ *              updates, O(K^2) each)  +  c K^4  (K candidates' core products, O(K^3) each)
+ * with K = M*N, fitted by least squares on the measured points. The svd path (three
+ * LAPACK SVDs per candidate, O(K^3) each on the host) runs beside it at two sizes.
  */
 #define _POSIX_C_SOURCE 200809L
 #include "mocaptensor.h"
@@ -50,14 +52,20 @@ static double *database(size_t m, size_t n, size_t t, size_t extra) {
     return d; /* the last `extra` rows are queries of a new person */
 }
 
+static double g_create; /* seconds of the last mct_recognizer_create */
+
 static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q, int reps,
-                        double phases[4]) {
+                        mct_path path, double phases[4]) {
     double *d = database(m, n, t, q);
     mct_recognizer *r = NULL;
-    if (mct_recognizer_create(ctx, d, m, n, t, NULL, &r) != MCT_OK) {
+    mct_recognizer_options o = mct_recognizer_options_default();
+    o.path = path;
+    double tc = now();
+    if (mct_recognizer_create(ctx, d, m, n, t, &o, &r) != MCT_OK) {
         fprintf(stderr, "create: %s\n", mct_context_last_error(ctx));
         exit(1);
     }
+    g_create = now() - tc;
     double *e = malloc(q * m * n * sizeof(double)), best = 1e30, before[4], after[4];
     mct_recognize(r, d + m * n * t, q, e, NULL); /* warm-up: kernel builds */
     mct_recognizer_timings(r, before);
@@ -90,13 +98,21 @@ int main(int argc, char **argv) {
     mct_context_device_info(ctx, &info);
     printf("device: %s / %s\n", info.platform, info.device);
     double ph[4];
-    const char *names[4] = {"pass over D", "candidate SVDs", "core products", "comparison"};
+    const char *names[4] = {"pass over D", "candidate SVD updates", "core products",
+                            "comparison"};
     size_t T = 18000;
-    double t1 = per_query(ctx, 10, 3, T, 1, 20, ph);
-    printf("M=10 N=3 T=%zu: %.3f ms per query (one query per call)\n", T, t1 * 1e3);
-    double t2 = per_query(ctx, 30, 5, T, 1, 3, ph);
-    printf("M=30 N=5 T=%zu: %.3f ms per query (one query per call)\n", T, t2 * 1e3);
-    double tb = per_query(ctx, 10, 3, T, 1000, 2, ph);
+    for (int sz = 0; sz < 2; sz++) {
+        size_t m = sz ? 30 : 10, n = sz ? 5 : 3;
+        int reps = sz ? 5 : 20;
+        double tf = per_query(ctx, m, n, T, 1, reps, MCT_PATH_FAST, ph), cf = g_create;
+        printf("M=%zu N=%zu T=%zu fast: %.3f ms per query (one query per call; create %.1f ms);"
+               " phases [pass, updates, products, compare] %.3f %.3f %.3f %.3f ms\n",
+               m, n, T, tf * 1e3, cf * 1e3, ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3);
+        double ts = per_query(ctx, m, n, T, 1, sz ? 2 : 5, MCT_PATH_SVD, ph);
+        printf("M=%zu N=%zu T=%zu svd:  %.3f ms per query (create %.1f ms); fast/svd %.3f\n", m,
+               n, T, ts * 1e3, g_create * 1e3, tf / ts);
+    }
+    double tb = per_query(ctx, 10, 3, T, 1000, 2, MCT_PATH_FAST, ph);
     double tot = ph[0] + ph[1] + ph[2] + ph[3];
     printf("batch of 1000 queries, M=10 N=3 T=%zu: %.1f queries/s; per batch:", T, 1.0 / tb);
     for (int p = 0; p < 4; p++) printf(" %s %.1f%%,", names[p], 100 * ph[p] / tot);
@@ -104,9 +120,10 @@ int main(int argc, char **argv) {
 
     /* growth in K = M*N at fixed T, and the cost model */
     size_t ms[] = {10, 20, 20, 30, 40, 50, 60, 100}, ns[] = {3, 3, 5, 5, 5, 5, 5, 10};
-    double xs[8][2], ys[8];
+    double xs[8][3], ys[8];
     int npts = 0;
-    printf("growth (T=%zu): K, ms/query, phases [pass, svd, products, compare] ms\n", T);
+    printf("growth (T=%zu): K, ms/query, phases [pass, updates, products, compare] ms, create\n",
+           T);
     for (int g = 0; g < 8; g++) {
         size_t K = ms[g] * ns[g];
         if (K > maxk) {
@@ -114,31 +131,43 @@ int main(int argc, char **argv) {
                    ms[g], ns[g], K, maxk);
             continue;
         }
-        double tq = per_query(ctx, ms[g], ns[g], T, 1, K > 150 ? 1 : 3, ph);
-        printf("  M=%zu N=%zu K=%zu: %.2f ms  [%.2f %.2f %.2f %.2f]\n", ms[g], ns[g], K, tq * 1e3,
-               ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3);
+        double tq = per_query(ctx, ms[g], ns[g], T, 1, K > 150 ? 1 : 3, MCT_PATH_FAST, ph);
+        printf("  M=%zu N=%zu K=%zu: %.2f ms  [%.2f %.2f %.2f %.2f]  create %.0f ms\n", ms[g],
+               ns[g], K, tq * 1e3, ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3,
+               g_create * 1e3);
         xs[npts][0] = (double)T * (double)K;
-        xs[npts][1] = pow((double)K, 4);
+        xs[npts][1] = pow((double)K, 3);
+        xs[npts][2] = pow((double)K, 4);
         ys[npts++] = tq;
     }
-    /* least squares for t = a x0 + b x1, weighted by 1/t (relative error) */
-    double s00 = 0, s01 = 0, s11 = 0, r0 = 0, r1 = 0;
+    /* least squares for t = a x0 + b x1 + c x2, weighted by 1/t (relative error): the
+     * 3 x 3 normal equations by Cramer's rule */
+    double A[3][3] = {{0}}, rhs[3] = {0}, coef[3] = {0};
     for (int p = 0; p < npts; p++) {
         double w = 1 / (ys[p] * ys[p]);
-        s00 += w * xs[p][0] * xs[p][0];
-        s01 += w * xs[p][0] * xs[p][1];
-        s11 += w * xs[p][1] * xs[p][1];
-        r0 += w * xs[p][0] * ys[p];
-        r1 += w * xs[p][1] * ys[p];
+        for (int i = 0; i < 3; i++) {
+            rhs[i] += w * xs[p][i] * ys[p];
+            for (int j = 0; j < 3; j++) A[i][j] += w * xs[p][i] * xs[p][j];
+        }
     }
-    double det = s00 * s11 - s01 * s01, a = (r0 * s11 - r1 * s01) / det,
-           b = (s00 * r1 - s01 * r0) / det;
-    printf("cost model: t = %.3g s * T*K + %.3g s * K^4\n", a, b);
+#define DET3(m)                                                                                    \
+    ((m)[0][0] * ((m)[1][1] * (m)[2][2] - (m)[1][2] * (m)[2][1]) -                                 \
+     (m)[0][1] * ((m)[1][0] * (m)[2][2] - (m)[1][2] * (m)[2][0]) +                                 \
+     (m)[0][2] * ((m)[1][0] * (m)[2][1] - (m)[1][1] * (m)[2][0]))
+    double det = DET3(A);
+    for (int c = 0; c < 3 && npts >= 3; c++) {
+        double B[3][3];
+        memcpy(B, A, sizeof B);
+        for (int i = 0; i < 3; i++) B[i][c] = rhs[i];
+        coef[c] = DET3(B) / det;
+    }
+    printf("cost model: t = %.3g s * T*K + %.3g s * K^3 + %.3g s * K^4\n", coef[0], coef[1],
+           coef[2]);
     for (int p = 0; p < npts; p++)
-        printf("  K=%4.0f measured %.2f ms, model %.2f ms\n", pow(xs[p][1], 0.25), ys[p] * 1e3,
-               (a * xs[p][0] + b * xs[p][1]) * 1e3);
+        printf("  K=%4.0f measured %.2f ms, model %.2f ms\n", cbrt(xs[p][1]), ys[p] * 1e3,
+               (coef[0] * xs[p][0] + coef[1] * xs[p][1] + coef[2] * xs[p][2]) * 1e3);
     printf("  model for M=100 N=10 (K=1000): %.1f s per query\n",
-           a * (double)T * 1000 + b * 1e12);
+           coef[0] * (double)T * 1000 + coef[1] * 1e9 + coef[2] * 1e12);
     mct_context_destroy(ctx);
     return 0;
 }

@@ -1,28 +1,32 @@
 /* candidates.cl - the M*N (times Q queries) candidate cores of the fast recognizer, batched.
  *
- * Problem p = q * K + k (query q, substituted cell k = i*N + j of K = M*N).
- * In the (r3 + 1)-dimensional basis [U3, rho/beta] of the database's T-mode span
- * plus the query's residual, the substituted tensor is Y_p (M x N x R, R = r3 + 1):
- *   Y_p[i, j, c] = C0[(i*N + j), c]  (c < r3, cell != k),  0 (c = r3, cell != k),
- *   Y_p[i, j, :] = cq[q, :]          (cell == k; cq[q, r3] = beta).
- * Its core is Z_p = Y_p x1 U1t_p x2 U2t_p x3 Pt_p with the per-problem factors
- * (already sign-aligned and transposed: U1t r1 x M, U2t r2 x N, Pt r3 x R) that
- * the host got from LAPACK. Three batched products (the third is contract_nt)
- * and one comparison, each a single launch over every problem of the batch.
+ * Problem p substitutes cell k = p % K (K = M*N, cell = i*N + j). In an
+ * R-dimensional basis (R = r3 + 1) of the T-mode span the substituted tensor is
+ * Y_p (M x N x R):
+ *   Y_p[i, j, c] = B_p[cell, c]  (c < r3, cell != k),  0 (c = r3, cell != k),
+ *   Y_p[i, j, :] = Yk[p, :]      (cell == k),
+ * where B_p is one K x r3 matrix shared by every problem (bsel = 0: the svd path's
+ * C0, the fibres in U3) or the k-th of K of them (bsel = 1: the fast path's C0 Q_k,
+ * the fibres in the eigenbasis of cell k's downdated Gram). Its core is
+ * Z_p = Y_p x1 U1t_p x2 U2t_p x3 Pt_p with the per-problem factors (sign-aligned
+ * and transposed: U1t r1 x M, U2t r2 x N, Pt r3 x R) that the host computed.
+ * Three batched products (the third is contract_nt) and one comparison, each a
+ * single launch over every problem of the batch.
  */
 
 /* T1[p, a, j, c] = sum_i U1t[p, a, i] Y_p[i, j, c]; range (R, r1*N, P) */
-__kernel void candidates_mode1(__global const real *C0, __global const real *cq,
+__kernel void candidates_mode1(__global const real *B, __global const real *Yk,
                                __global const real *U1t, __global real *T1, idx_t M, idx_t N,
-                               idx_t r3, idx_t R, idx_t r1, idx_t K, idx_t P) {
+                               idx_t r3, idx_t R, idx_t r1, idx_t K, idx_t P, int bsel) {
     idx_t c = get_global_id(0), aj = get_global_id(1), p = get_global_id(2);
     if (c >= R || aj >= r1 * N || p >= P) return;
-    idx_t a = aj / N, j = aj % N, k = p % K, q = p / K;
+    idx_t a = aj / N, j = aj % N, k = p % K;
     __global const real *u = U1t + (p * r1 + a) * M;
+    __global const real *b = B + (bsel ? k * K * r3 : 0);
     real s = 0.0;
     for (idx_t i = 0; i < M; i++) {
         idx_t cell = i * N + j;
-        real y = cell == k ? cq[q * R + c] : (c < r3 ? C0[cell * r3 + c] : 0.0);
+        real y = cell == k ? Yk[p * R + c] : (c < r3 ? b[cell * r3 + c] : 0.0);
         s = fma(u[i], y, s);
     }
     T1[((p * r1 + a) * N + j) * R + c] = s;

@@ -216,13 +216,31 @@ typedef enum mct_criterion {
 } mct_criterion;
 
 typedef enum mct_path {
-    MCT_PATH_FAST = 0,   /* compressed exact recomputation, batched on the device */
-    MCT_PATH_LITERAL = 1 /* a full HOSVD of every substituted tensor (reference)  */
+    /* exact compression to the (r3 + 1)-dimensional span of U3 and the query, then the
+     * candidates' factors by rank-one eigen-updates of the database's Gram matrices
+     * (O(K^2) each) and their cores batched on the device. The default. */
+    MCT_PATH_FAST = 0,
+    /* a full HOSVD (LAPACK SVD of each unfolding) of every substituted tensor: the reference */
+    MCT_PATH_LITERAL = 1,
+    /* the same compression, but three small SVDs per candidate (no Gram matrix is formed, so
+     * no singular value is squared; O(K^3) each): the accuracy reference of the fast path */
+    MCT_PATH_SVD = 2
 } mct_path;
+
+/* Where the fast and svd paths multiply out the candidates' cores. */
+typedef enum mct_products {
+    /* host when the context's device is a CPU (the OpenCL runtime and OpenBLAS would
+     * share its cores, and OpenBLAS's dgemm is the faster of the two there, see
+     * docs/benchmarks.md), the device otherwise (a GPU) */
+    MCT_PRODUCTS_AUTO = 0,
+    MCT_PRODUCTS_DEVICE = 1, /* batched OpenCL kernels (kernels/candidates.cl)          */
+    MCT_PRODUCTS_HOST = 2    /* per candidate, OpenBLAS dgemm, in parallel (OpenMP)     */
+} mct_products;
 
 typedef struct mct_recognizer_options {
     mct_criterion criterion;
     mct_path path;
+    mct_products products;
     /* Relative criterion: entries with |Z| <= floor * max|Z| are left out
      * of the sum (they would divide by about zero). Default 1e-12. */
     double floor;
@@ -252,10 +270,13 @@ mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, dou
                          size_t *best);
 
 /**
- * Seconds spent by the fast path since the recognizer was created, by phase:
- * [0] the pass over length T (U3^T d for every query), [1] the candidates'
- * small SVDs (LAPACK), [2] the batched candidate core products (OpenCL),
- * [3] the batched comparison and the read-back of the scores.
+ * Seconds spent by the fast and svd paths since the recognizer was created, by
+ * phase: [0] the pass over length T (U3^T d for every query), [1] the candidates'
+ * factors (secular-equation SVD updates and small eigenproblems; LAPACK SVDs on
+ * the svd path), [2] the candidates' core products (with the comparison when they
+ * run on the host), [3] the batched comparison and the read-back of the scores
+ * (device products only). Parallel host phases are split in proportion to their
+ * thread time.
  */
 void mct_recognizer_timings(const mct_recognizer *r, double seconds[4]);
 

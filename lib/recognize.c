@@ -34,6 +34,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+#include <cblas.h>
+#include <lapacke.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -52,6 +55,13 @@ struct mct_recognizer {
     double *inv; /* r1*r2*r3 weights of the relative criterion, or 1/||Z||_F */
     cl_mem u3t;  /* r3 x T on the device */
     cl_mem c0b, zb, invb;
+    /* fast path (rank-one updates), set up by update_setup() */
+    double *lk;      /* K x r3: singular values of C0 without its row k (zero-padded) */
+    double *qk;      /* K x r3 x r3: its right singular vectors Q_k (columns) */
+    double *gf;      /* K x K: C0 C0^T, the fibres' inner products */
+    double *g1, *g2; /* M x M, N x N: the database's mode-1 and mode-2 Gram matrices */
+    double *pk;      /* K x K x r3: C0 Q_k, every fibre in the basis of cell k's Q_k (host) */
+    cl_mem pkb;      /* the same on the device (device products) */
     double timing[4];
 };
 
@@ -66,7 +76,8 @@ void mct_recognizer_timings(const mct_recognizer *r, double seconds[4]) {
 }
 
 mct_recognizer_options mct_recognizer_options_default(void) {
-    mct_recognizer_options o = {MCT_CRITERION_RELATIVE, MCT_PATH_FAST, 1e-12, 1e-10};
+    mct_recognizer_options o = {MCT_CRITERION_RELATIVE, MCT_PATH_FAST, MCT_PRODUCTS_AUTO, 1e-12,
+                                1e-10};
     return o;
 }
 
@@ -79,6 +90,13 @@ void mct_recognizer_destroy(mct_recognizer *r) {
     free(r->c0);
     free(r->z);
     free(r->inv);
+    free(r->lk);
+    free(r->qk);
+    free(r->gf);
+    free(r->g1);
+    free(r->g2);
+    free(r->pk);
+    if (r->pkb) clReleaseMemObject(r->pkb);
     if (r->u3t) clReleaseMemObject(r->u3t);
     if (r->c0b) clReleaseMemObject(r->c0b);
     if (r->zb) clReleaseMemObject(r->zb);
@@ -94,8 +112,12 @@ static mct_status check_options(mct_context *ctx, const mct_recognizer_options *
     if (o->criterion != MCT_CRITERION_RELATIVE && o->criterion != MCT_CRITERION_FROBENIUS)
         return mct_fail(ctx, MCT_ERR_INVALID_ARG, "recognizer: unknown criterion %d",
                         (int)o->criterion);
-    if (o->path != MCT_PATH_FAST && o->path != MCT_PATH_LITERAL)
+    if (o->path != MCT_PATH_FAST && o->path != MCT_PATH_LITERAL && o->path != MCT_PATH_SVD)
         return mct_fail(ctx, MCT_ERR_INVALID_ARG, "recognizer: unknown path %d", (int)o->path);
+    if (o->products != MCT_PRODUCTS_AUTO && o->products != MCT_PRODUCTS_DEVICE &&
+        o->products != MCT_PRODUCTS_HOST)
+        return mct_fail(ctx, MCT_ERR_INVALID_ARG, "recognizer: unknown products %d",
+                        (int)o->products);
     if (!(o->floor >= 0 && o->floor < 1))
         return mct_fail(ctx, MCT_ERR_INVALID_ARG, "recognizer: floor %g is not in [0, 1)",
                         o->floor);
@@ -104,6 +126,8 @@ static mct_status check_options(mct_context *ctx, const mct_recognizer_options *
                         o->rank_tol);
     return MCT_OK;
 }
+
+static mct_status update_setup(mct_recognizer *r);
 
 mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
                                  const mct_recognizer_options *opts, mct_recognizer **out) {
@@ -121,6 +145,8 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     MCT_TRY(mct_check_shape(ctx, shape, 3, &total, "mct_recognizer_create: D (M x N x T)"));
     mct_recognizer_options o = opts ? *opts : mct_recognizer_options_default();
     MCT_TRY(check_options(ctx, &o));
+    if (o.products == MCT_PRODUCTS_AUTO)
+        o.products = ctx->info.is_cpu ? MCT_PRODUCTS_HOST : MCT_PRODUCTS_DEVICE;
     double dmax = 0;
     for (size_t e = 0; e < total; e++) {
         MCT_CHECK(!isfinite(d[e]), MCT_ERR_INVALID_ARG,
@@ -187,6 +213,7 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     if (st != MCT_OK) goto cleanup;
     MCT_TRY(mct_buffer(ctx, L * sizeof(double), r->z, &r->zb));
     MCT_TRY(mct_buffer(ctx, L * sizeof(double), r->inv, &r->invb));
+    if (o.path == MCT_PATH_FAST) MCT_TRY(update_setup(r));
     *out = r;
     r = NULL;
 cleanup:
@@ -267,80 +294,20 @@ cleanup:
     return st;
 }
 
-/* ---- fast path ------------------------------------------------------------ */
+/* ---- fast paths ----------------------------------------------------------- */
 
-/* Per problem (query q, cell k): the three SVDs of the coordinate tensor Y and the aligned,
- * transposed factors U1t (r1 x M), U2t (r2 x N), Pt (r3 x R). Scratch is per thread. */
-typedef struct {
-    double *y, *y2, *u, *s, *vt, *big;
-} scratch;
-
-static mct_status candidate_factors(const mct_recognizer *r, const double *cq, size_t k,
-                                    double *u1t, double *u2t, double *pt, scratch *w,
-                                    char *err, size_t errsz) {
-    size_t M = r->m, N = r->n, K = r->k, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
-    double *y = w->y;
-    for (size_t cell = 0; cell < K; cell++) {
-        if (cell == k) {
-            memcpy(y + cell * R, cq, R * sizeof(double));
-        } else {
-            memcpy(y + cell * R, r->c0 + cell * r3, r3 * sizeof(double));
-            y[cell * R + r3] = 0.0;
-        }
-    }
-    /* LAPACK errors go to err, not to the shared context: this runs in threads */
-    mct_status st = MCT_OK;
-    /* mode 1: Y viewed as M x (N R) */
-    size_t nr = N * R, k1 = M < nr ? M : nr;
-    memcpy(w->y2, y, K * R * sizeof(double));
-    st = mct_svd(NULL, w->y2, M, nr, w->u, w->s, w->big);
-    if (st != MCT_OK) goto fail;
-    for (size_t a = 0; a < r1; a++) {
-        double sg = a < k1 ? align_sign(r->u1, r1, w->u, k1, M, a) : 0.0;
-        for (size_t i = 0; i < M; i++) u1t[a * M + i] = a < k1 ? sg * w->u[i * k1 + a] : 0.0;
-    }
-    /* mode 2: N x (M R), numpy order */
-    size_t mr = M * R, k2 = N < mr ? N : mr;
-    for (size_t i = 0; i < M; i++)
-        for (size_t j = 0; j < N; j++)
-            memcpy(w->y2 + j * mr + i * R, y + (i * N + j) * R, R * sizeof(double));
-    st = mct_svd(NULL, w->y2, N, mr, w->u, w->s, w->big);
-    if (st != MCT_OK) goto fail;
-    for (size_t b = 0; b < r2; b++) {
-        double sg = b < k2 ? align_sign(r->u2, r2, w->u, k2, N, b) : 0.0;
-        for (size_t j = 0; j < N; j++) u2t[b * N + j] = b < k2 ? sg * w->u[j * k2 + b] : 0.0;
-    }
-    /* mode 3: the R x K unfolding's left vectors are the right vectors of Y as K x R */
-    size_t k3 = K < R ? K : R;
-    memcpy(w->y2, y, K * R * sizeof(double));
-    st = mct_svd(NULL, w->y2, K, R, w->big, w->s, w->vt);
-    if (st != MCT_OK) goto fail;
-    for (size_t c = 0; c < r3; c++) {
-        /* <u3_c, U3' e_c> = P[c, c] = vt[c, c] because U3^T Q = [I 0] */
-        double sg = c < k3 ? (w->vt[c * R + c] < 0 ? -1.0 : 1.0) : 0.0;
-        for (size_t e = 0; e < R; e++) pt[c * R + e] = c < k3 ? sg * w->vt[c * R + e] : 0.0;
-    }
-    return MCT_OK;
-fail:
-    snprintf(err, errsz, "LAPACK SVD failed for candidate %zu", k);
-    return st;
-}
-
-static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq, double *scores) {
+/* Phase 0, the one pass over length T: for every query, its coordinates in
+ * [U3, rho/beta] (cq, R = r3 + 1 entries, cq[r3] = beta), its inner products with
+ * the database's fibres in those coordinates (gq = C0 cq, K entries, NULL: not
+ * needed) and |cq|^2 (qq). */
+static mct_status project_queries(mct_recognizer *r, const double *queries, size_t nq, double *cq,
+                                  double *gq, double *qq) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
-    size_t M = r->m, N = r->n, T = r->t, K = r->k;
-    size_t r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1, L = r1 * r2 * r3;
-    size_t P = nq * K;
-    cl_mem qb = NULL, pb = NULL, cqb = NULL, u1b = NULL, u2b = NULL, ptb = NULL, t1b = NULL,
-           t2b = NULL, zb = NULL, eb = NULL;
-    double *proj = malloc(nq * r3 * sizeof(double)), *cq = malloc(nq * R * sizeof(double));
-    double *u1t = malloc(P * r1 * M * sizeof(double)), *u2t = malloc(P * r2 * N * sizeof(double));
-    double *pt = malloc(P * r3 * R * sizeof(double));
-    MCT_CHECK(!proj || !cq || !u1t || !u2t || !pt, MCT_ERR_NOMEM,
-              "mct_recognize: malloc for %zu candidates failed", P);
-    double t0 = wall();
-    /* the one pass over length T: U3^T d for every query, one device product */
+    size_t T = r->t, K = r->k, r3 = r->r[2], R = r3 + 1;
+    cl_mem qb = NULL, pb = NULL;
+    double *proj = malloc(nq * r3 * sizeof(double));
+    MCT_CHECK(!proj, MCT_ERR_NOMEM, "mct_recognize: malloc for %zu queries failed", nq);
     MCT_TRY(mct_buffer(ctx, nq * T * sizeof(double), queries, &qb));
     MCT_TRY(mct_buffer(ctx, nq * r3 * sizeof(double), NULL, &pb));
     MCT_TRY(mct_dev_contract_nt(ctx, qb, nq, 0, r->u3t, r3, 0, T, 1, 0, pb, r3));
@@ -378,62 +345,268 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
         } else {
             c[r3] = sqrt(b2);
         }
+        double n2 = 0;
+        for (size_t e = 0; e < R; e++) n2 += c[e] * c[e];
+        qq[q] = n2;
+        if (gq)
+            for (size_t cell = 0; cell < K; cell++) {
+                double s = 0;
+                for (size_t e = 0; e < r3; e++) s += r->c0[cell * r3 + e] * c[e];
+                gq[q * K + cell] = s;
+            }
     }
-    double t1 = wall();
-    r->timing[0] += t1 - t0;
-    /* every candidate's three SVDs, in parallel over candidates */
-    {
-        size_t ysz = K * R, usz = K * R + M * M + N * N;
-        int failed = 0;
-        char err[256] = "";
+cleanup:
+    free(proj);
+    if (qb) clReleaseMemObject(qb);
+    if (pb) clReleaseMemObject(pb);
+    return st;
+}
+
+/* The svd path: per problem (query q, cell k), the three SVDs of the coordinate
+ * tensor Y and the aligned, transposed factors U1t (r1 x M), U2t (r2 x N),
+ * Pt (r3 x R). Scratch is per thread. */
+typedef struct {
+    double *y, *y2, *u, *s, *vt, *big;
+} scratch;
+
+static mct_status candidate_factors(const mct_recognizer *r, const double *cq, size_t k,
+                                    double *u1t, double *u2t, double *pt, scratch *w) {
+    size_t M = r->m, N = r->n, K = r->k, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
+    double *y = w->y;
+    for (size_t cell = 0; cell < K; cell++) {
+        if (cell == k) {
+            memcpy(y + cell * R, cq, R * sizeof(double));
+        } else {
+            memcpy(y + cell * R, r->c0 + cell * r3, r3 * sizeof(double));
+            y[cell * R + r3] = 0.0;
+        }
+    }
+    /* LAPACK errors are returned, not written to the shared context: this runs in threads */
+    mct_status st = MCT_OK;
+    /* mode 1: Y viewed as M x (N R) */
+    size_t nr = N * R, k1 = M < nr ? M : nr;
+    memcpy(w->y2, y, K * R * sizeof(double));
+    st = mct_svd(NULL, w->y2, M, nr, w->u, w->s, w->big);
+    if (st != MCT_OK) return st;
+    for (size_t a = 0; a < r1; a++) {
+        double sg = a < k1 ? align_sign(r->u1, r1, w->u, k1, M, a) : 0.0;
+        for (size_t i = 0; i < M; i++) u1t[a * M + i] = a < k1 ? sg * w->u[i * k1 + a] : 0.0;
+    }
+    /* mode 2: N x (M R), numpy order */
+    size_t mr = M * R, k2 = N < mr ? N : mr;
+    for (size_t i = 0; i < M; i++)
+        for (size_t j = 0; j < N; j++)
+            memcpy(w->y2 + j * mr + i * R, y + (i * N + j) * R, R * sizeof(double));
+    st = mct_svd(NULL, w->y2, N, mr, w->u, w->s, w->big);
+    if (st != MCT_OK) return st;
+    for (size_t b = 0; b < r2; b++) {
+        double sg = b < k2 ? align_sign(r->u2, r2, w->u, k2, N, b) : 0.0;
+        for (size_t j = 0; j < N; j++) u2t[b * N + j] = b < k2 ? sg * w->u[j * k2 + b] : 0.0;
+    }
+    /* mode 3: the R x K unfolding's left vectors are the right vectors of Y as K x R */
+    size_t k3 = K < R ? K : R;
+    memcpy(w->y2, y, K * R * sizeof(double));
+    st = mct_svd(NULL, w->y2, K, R, w->big, w->s, w->vt);
+    if (st != MCT_OK) return st;
+    for (size_t c = 0; c < r3; c++) {
+        /* <u3_c, U3' e_c> = P[c, c] = vt[c, c] because U3^T Q = [I 0] */
+        double sg = c < k3 ? (w->vt[c * R + c] < 0 ? -1.0 : 1.0) : 0.0;
+        for (size_t e = 0; e < R; e++) pt[c * R + e] = c < k3 ? sg * w->vt[c * R + e] : 0.0;
+    }
+    return MCT_OK;
+}
+
+/* [diag(d); z^T]'s singular values and right vectors by the secular equation; through
+ * the explicit Gram matrix and LAPACK when dlasd4 does not converge. 0 on success. */
+static int svd_rank1(size_t n, const double *d, const double *z, double *sigma, double *v,
+                     double *work, size_t *iwork) {
+    if (mct_rank1_svd(n, d, z, sigma, v, work, iwork) == 0) return 0;
+    for (size_t i = 0; i < n; i++)
+        for (size_t j = 0; j < n; j++) v[i * n + j] = (i == j ? d[i] * d[i] : 0.0) + z[i] * z[j];
+    if (mct_syev_desc(NULL, v, n, sigma) != MCT_OK) return -1;
+    for (size_t i = 0; i < n; i++) sigma[i] = sqrt(fmax(sigma[i], 0.0));
+    return 0;
+}
+
+/* The fast path's database side. Removing cell k's fibre from the database
+ * leaves C0 without its row k, C0_{-k} = U_k diag(lk) Q_k^T (singular values lk
+ * zero-padded to r3). A candidate (cell k replaced by the query) appends one row
+ * to diag(lk) in the basis Q_k: an SVD update by the secular equation
+ * (candidate_update, secular.c). Q_k comes
+ * from an SVD of C0_{-k}, not from a downdate of the Gram matrix: the downdate
+ * cancels, and loses the small singular values' digits (about eps (s_1/s_c)^2
+ * relative) that motion data, with its dominant mean motion, relies on. The
+ * fibres in the basis Q_k, C0 Q_k, are what the device multiplies for every
+ * candidate of cell k. Memory: K r3 (r3 + K) doubles; past MCT_UPDATE_BYTES the
+ * recognizer takes the svd path instead (the same scores, O(K^3) per candidate). */
+#define MCT_UPDATE_BYTES ((size_t)1 << 30)
+
+static mct_status update_setup(mct_recognizer *r) {
+    mct_context *ctx = r->ctx;
+    mct_status st = MCT_OK;
+    size_t M = r->m, N = r->n, K = r->k, r3 = r->r[2];
+    double *pk = NULL;
+    if ((double)K * (double)r3 * (double)(r3 + K) * sizeof(double) > (double)MCT_UPDATE_BYTES) {
+        r->o.path = MCT_PATH_SVD;
+        return MCT_OK;
+    }
+    r->gf = malloc(K * K * sizeof(double));
+    r->g1 = calloc(M * M, sizeof(double));
+    r->g2 = calloc(N * N, sizeof(double));
+    r->lk = calloc(K * r3, sizeof(double));
+    r->qk = malloc(K * r3 * r3 * sizeof(double));
+    pk = malloc(K * K * r3 * sizeof(double));
+    MCT_CHECK(!r->gf || !r->g1 || !r->g2 || !r->lk || !r->qk || !pk, MCT_ERR_NOMEM,
+              "mct_recognizer_create: malloc for the fast path's %zu bases failed", K);
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)K, (int)K, (int)r3, 1.0, r->c0,
+                (int)r3, r->c0, (int)r3, 0.0, r->gf, (int)K);
+    for (size_t i = 0; i < M; i++)
+        for (size_t i2 = 0; i2 < M; i2++)
+            for (size_t j = 0; j < N; j++) r->g1[i * M + i2] += r->gf[(i * N + j) * K + i2 * N + j];
+    for (size_t j = 0; j < N; j++)
+        for (size_t j2 = 0; j2 < N; j2++)
+            for (size_t i = 0; i < M; i++) r->g2[j * N + j2] += r->gf[(i * N + j) * K + i * N + j2];
+    int failed = 0;
+    size_t rows = K - 1, ns = rows < r3 ? rows : r3;
+    if (rows == 0) {
+        /* one cell: removing it leaves nothing, Q_k = I and lk = 0 */
+        for (size_t i = 0; i < r3 * r3; i++) r->qk[i] = i % (r3 + 1) == 0;
+    } else {
 #pragma omp parallel
         {
-            scratch w;
-            w.y = malloc(ysz * sizeof(double));
-            w.y2 = malloc(ysz * sizeof(double));
-            w.u = malloc(usz * sizeof(double));
-            w.s = malloc((K + M + N + R) * sizeof(double));
-            w.vt = malloc(R * R * sizeof(double));
-            w.big = malloc(usz * sizeof(double));
-            int ok = w.y && w.y2 && w.u && w.s && w.vt && w.big;
-#pragma omp for schedule(dynamic, 4)
-            for (long p = 0; p < (long)P; p++) {
-                if (!ok || failed) continue;
-                size_t q = (size_t)p / K, k = (size_t)p % K;
-                char e2[256];
-                if (candidate_factors(r, cq + q * R, k, u1t + p * r1 * M, u2t + p * r2 * N,
-                                      pt + p * r3 * R, &w, e2, sizeof e2) != MCT_OK) {
-#pragma omp critical
-                    {
-                        failed = 1;
-                        memcpy(err, e2, sizeof err);
-                    }
+            double *a = malloc((rows * r3 + r3 * r3 + r3 + ns) * sizeof(double));
+            double *vt = a + rows * r3, *sv = vt + r3 * r3, *superb = sv + r3;
+#pragma omp for schedule(dynamic, 1)
+            for (long k = 0; k < (long)K; k++) {
+                if (!a || failed) {
+#pragma omp atomic write
+                    failed = 1;
+                    continue;
+                }
+                for (size_t cell = 0, o = 0; cell < K; cell++)
+                    if (cell != (size_t)k)
+                        memcpy(a + (o++) * r3, r->c0 + cell * r3, r3 * sizeof(double));
+                lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)rows,
+                                                 (lapack_int)r3, a, (lapack_int)r3, sv, NULL, 1,
+                                                 vt, (lapack_int)r3, superb);
+                if (info != 0) {
+#pragma omp atomic write
+                    failed = 1;
+                    continue;
+                }
+                double *q = r->qk + (size_t)k * r3 * r3, *l = r->lk + (size_t)k * r3;
+                for (size_t c = 0; c < r3; c++) {
+                    l[c] = c < ns ? sv[c] : 0.0;
+                    for (size_t i = 0; i < r3; i++) q[i * r3 + c] = vt[c * r3 + i];
                 }
             }
-            if (!ok) {
-#pragma omp critical
-                {
-                    failed = 2;
-                }
-            }
-            free(w.y);
-            free(w.y2);
-            free(w.u);
-            free(w.s);
-            free(w.vt);
-            free(w.big);
+            free(a);
         }
-        MCT_CHECK(failed == 2, MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
-        MCT_CHECK(failed == 1, MCT_ERR_LAPACK, "mct_recognize: %s", err);
     }
+    MCT_CHECK(failed, MCT_ERR_LAPACK,
+              "mct_recognizer_create: LAPACKE_dgesvd of the database without one fibre failed");
+    for (size_t k = 0; k < K; k++)
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)K, (int)r3, (int)r3, 1.0,
+                    r->c0, (int)r3, r->qk + k * r3 * r3, (int)r3, 0.0, pk + k * K * r3, (int)r3);
+    if (r->o.products == MCT_PRODUCTS_HOST) {
+        r->pk = pk;
+        pk = NULL;
+    } else {
+        MCT_TRY(mct_buffer(ctx, K * K * r3 * sizeof(double), pk, &r->pkb));
+    }
+cleanup:
+    free(pk);
+    return st;
+}
+
+typedef struct {
+    double *b, *dg, *lam, *q2, *work, *gm, *wv;
+    size_t *iwork;
+} uscratch;
+
+/* Eigenvectors of the symmetric n x n g (destroyed) as sign-aligned transposed
+ * factor rows: ut[a, i] = +-v_a[i] for a < rank, aligned with old (n x rank). */
+static int gram_factor(double *g, size_t n, double *w, const double *old, size_t rank,
+                       double *ut) {
+    if (mct_syev_desc(NULL, g, n, w) != MCT_OK) return -1;
+    for (size_t a = 0; a < rank; a++) {
+        double sg = align_sign(old, rank, g, n, n, a);
+        for (size_t i = 0; i < n; i++) ut[a * n + i] = sg * g[i * n + a];
+    }
+    return 0;
+}
+
+/* The fast path, per problem (query with coordinates cq, inner products gq and
+ * |cq|^2 qq; cell k): the same outputs as candidate_factors, plus yk, the query's
+ * fibre in the basis diag(Q_k, 1), from one rank-one update and two small
+ * symmetric eigenproblems. */
+static int candidate_update(const mct_recognizer *r, const double *cq, const double *gq, double qq,
+                            size_t k, double *u1t, double *u2t, double *pt, double *yk,
+                            uscratch *w) {
+    size_t M = r->m, N = r->n, K = r->k, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
+    const double *qk = r->qk + k * r3 * r3, *gf = r->gf + k * K;
+    /* T mode: the SVD of [diag(lk, 0); b^T] with b = [Q_k^T c; beta] */
+    for (size_t e = 0; e < r3; e++) {
+        double s = 0;
+        for (size_t i = 0; i < r3; i++) s += qk[i * r3 + e] * cq[i];
+        yk[e] = s;
+    }
+    yk[r3] = cq[r3];
+    memcpy(w->dg, r->lk + k * r3, r3 * sizeof(double));
+    w->dg[r3] = 0.0;
+    if (svd_rank1(R, w->dg, yk, w->lam, w->q2, w->work, w->iwork) != 0) return -1;
+    /* the candidate's basis is diag(Q_k, 1) Q2; its column c against the database's
+     * e_c: (Q_k Q2)[c, c] */
+    for (size_t c = 0; c < r3; c++) {
+        double s = 0;
+        for (size_t i = 0; i < r3; i++) s += qk[c * r3 + i] * w->q2[i * R + c];
+        double sg = s < 0 ? -1.0 : 1.0;
+        for (size_t e = 0; e < R; e++) pt[c * R + e] = sg * w->q2[e * R + c];
+    }
+    /* modes 1 and 2: the database's Grams with the substituted subject's (action's)
+     * row and column changed by the query's inner products */
+    size_t ik = k / N, jk = k % N;
+    double *g = w->gm;
+    memcpy(g, r->g1, M * M * sizeof(double));
+    for (size_t i = 0; i < M; i++) {
+        if (i == ik) continue;
+        double dl = gq[i * N + jk] - gf[i * N + jk];
+        g[ik * M + i] += dl;
+        g[i * M + ik] += dl;
+    }
+    g[ik * M + ik] += qq - gf[k];
+    if (gram_factor(g, M, w->wv, r->u1, r1, u1t) != 0) return -1;
+    memcpy(g, r->g2, N * N * sizeof(double));
+    for (size_t j = 0; j < N; j++) {
+        if (j == jk) continue;
+        double dl = gq[ik * N + j] - gf[ik * N + j];
+        g[jk * N + j] += dl;
+        g[j * N + jk] += dl;
+    }
+    g[jk * N + jk] += qq - gf[k];
+    if (gram_factor(g, N, w->wv, r->u2, r2, u2t) != 0) return -1;
+    return 0;
+}
+
+/* Phases 2 and 3: the cores of P problems and their comparison, batched on the
+ * device. Problem p substitutes cell k = p % K; its other fibres are the rows of
+ * base (K x r3; bsel = 1: base is K such matrices, the k-th for cell k), its fibre
+ * k is yk[p] (R entries). */
+static mct_status device_cores(mct_recognizer *r, cl_mem base, int bsel, size_t P,
+                               const double *yk, const double *u1t, const double *u2t,
+                               const double *pt, double *scores) {
+    mct_context *ctx = r->ctx;
+    mct_status st = MCT_OK;
+    size_t M = r->m, N = r->n, K = r->k;
+    size_t r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1, L = r1 * r2 * r3;
+    cl_mem ykb = NULL, u1b = NULL, u2b = NULL, ptb = NULL, t1b = NULL, t2b = NULL, zb = NULL,
+           eb = NULL;
     double t2 = wall();
-    r->timing[1] += t2 - t1;
-    /* the candidate cores and their comparison, batched on the device */
     cl_kernel k1, k2, k4;
     MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_mode1", &k1));
     MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_mode2", &k2));
     MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CANDIDATES, "candidates_compare", &k4));
-    MCT_TRY(mct_buffer(ctx, nq * R * sizeof(double), cq, &cqb));
+    MCT_TRY(mct_buffer(ctx, P * R * sizeof(double), yk, &ykb));
     MCT_TRY(mct_buffer(ctx, P * r1 * M * sizeof(double), u1t, &u1b));
     MCT_TRY(mct_buffer(ctx, P * r2 * N * sizeof(double), u2t, &u2b));
     MCT_TRY(mct_buffer(ctx, P * r3 * R * sizeof(double), pt, &ptb));
@@ -443,9 +616,9 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
     MCT_TRY(mct_buffer(ctx, P * sizeof(double), NULL, &eb));
     {
         cl_ulong uM = M, uN = N, ur3 = r3, uR = R, ur1 = r1, ur2 = r2, uK = K, uP = P, uL = L;
-        cl_int frob = r->o.criterion == MCT_CRITERION_FROBENIUS;
-        MCT_CL(clSetKernelArg(k1, 0, sizeof(cl_mem), &r->c0b));
-        MCT_CL(clSetKernelArg(k1, 1, sizeof(cl_mem), &cqb));
+        cl_int frob = r->o.criterion == MCT_CRITERION_FROBENIUS, sel = bsel;
+        MCT_CL(clSetKernelArg(k1, 0, sizeof(cl_mem), &base));
+        MCT_CL(clSetKernelArg(k1, 1, sizeof(cl_mem), &ykb));
         MCT_CL(clSetKernelArg(k1, 2, sizeof(cl_mem), &u1b));
         MCT_CL(clSetKernelArg(k1, 3, sizeof(cl_mem), &t1b));
         MCT_CL(clSetKernelArg(k1, 4, 8, &uM));
@@ -455,6 +628,7 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
         MCT_CL(clSetKernelArg(k1, 8, 8, &ur1));
         MCT_CL(clSetKernelArg(k1, 9, 8, &uK));
         MCT_CL(clSetKernelArg(k1, 10, 8, &uP));
+        MCT_CL(clSetKernelArg(k1, 11, sizeof sel, &sel));
         size_t g1[3] = {R, r1 * N, P};
         MCT_TRY(mct_launch(ctx, k1, 3, g1, NULL, "candidates_mode1"));
         MCT_CL(clSetKernelArg(k2, 0, sizeof(cl_mem), &t1b));
@@ -487,15 +661,161 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
     }
     MCT_TRY(mct_read(ctx, eb, P * sizeof(double), scores));
     r->timing[3] += wall() - t2;
+cleanup:;
+    cl_mem all[] = {ykb, u1b, u2b, ptb, t1b, t2b, zb, eb};
+    for (size_t e = 0; e < sizeof all / sizeof all[0]; e++)
+        if (all[e]) clReleaseMemObject(all[e]);
+    return st;
+}
+
+/* The host's version of device_cores for one problem: the same products in the
+ * same association, by OpenBLAS (y: K x R, t1: r1 x N x R, t2: r1 x r2 x R and
+ * zn: L of scratch), then the comparison. */
+static double host_core(const mct_recognizer *r, const double *base, size_t k, const double *yk,
+                        const double *u1t, const double *u2t, const double *pt, double *y,
+                        double *t1, double *t2, double *zn) {
+    size_t M = r->m, N = r->n, K = r->k, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
+    for (size_t cell = 0; cell < K; cell++) {
+        if (cell == k) {
+            memcpy(y + cell * R, yk, R * sizeof(double));
+        } else {
+            memcpy(y + cell * R, base + cell * r3, r3 * sizeof(double));
+            y[cell * R + r3] = 0.0;
+        }
+    }
+    /* T1 (r1 x N R) = U1t (r1 x M) Y (M x N R) */
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r1, (int)(N * R), (int)M, 1.0,
+                u1t, (int)M, y, (int)(N * R), 0.0, t1, (int)(N * R));
+    /* T2[a] (r2 x R) = U2t (r2 x N) T1[a] (N x R) */
+    for (size_t a = 0; a < r1; a++)
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r2, (int)R, (int)N, 1.0, u2t,
+                    (int)N, t1 + a * N * R, (int)R, 0.0, t2 + a * r2 * R, (int)R);
+    /* Z (r1 r2 x r3) = T2 (r1 r2 x R) Pt^T */
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)(r1 * r2), (int)r3, (int)R, 1.0, t2,
+                (int)R, pt, (int)R, 0.0, zn, (int)r3);
+    return compare_host(r, zn);
+}
+
+static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq, double *scores) {
+    mct_context *ctx = r->ctx;
+    mct_status st = MCT_OK;
+    size_t M = r->m, N = r->n, K = r->k;
+    size_t r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
+    size_t P = nq * K;
+    int upd = r->o.path == MCT_PATH_FAST;
+    double *cq = malloc(nq * R * sizeof(double)), *qq = malloc(nq * sizeof(double));
+    double *gq = upd ? malloc(nq * K * sizeof(double)) : NULL;
+    /* the factors of every problem, for the device; host products keep one problem's
+     * factors per thread instead (no P-sized arrays, no page faults per batch) */
+    int dev = r->o.products == MCT_PRODUCTS_DEVICE;
+    size_t PD = dev ? P : 1;
+    double *u1t = malloc(PD * r1 * M * sizeof(double)), *u2t = malloc(PD * r2 * N * sizeof(double));
+    double *pt = malloc(PD * r3 * R * sizeof(double)), *yk = malloc(PD * R * sizeof(double));
+    MCT_CHECK(!cq || !qq || (upd && !gq) || !u1t || !u2t || !pt || !yk, MCT_ERR_NOMEM,
+              "mct_recognize: malloc for %zu candidates failed", P);
+    double t0 = wall();
+    MCT_TRY(project_queries(r, queries, nq, cq, gq, qq));
+    double t1 = wall();
+    r->timing[0] += t1 - t0;
+    /* every candidate's factors, in parallel over candidates */
+    double tfac = 0, tprod = 0; /* thread-seconds in the factors and in the host products */
+    {
+        int failed = 0;
+#pragma omp parallel reduction(+ : tfac, tprod)
+        {
+            scratch w = {0};
+            uscratch u = {0};
+            int ok, host = r->o.products == MCT_PRODUCTS_HOST;
+            size_t hsz = K * R + r1 * N * R + r1 * r2 * R + r1 * r2 * r3 +
+                         (r1 * M + r2 * N + r3 * R + R);
+            double *hw = host ? malloc(hsz * sizeof(double)) : NULL;
+            double *hf = hw ? hw + (hsz - (r1 * M + r2 * N + r3 * R + R)) : NULL;
+            if (upd) {
+                u.b = malloc((4 * R + R * R + M * M + N * N + M + N) * sizeof(double));
+                u.work = malloc(mct_rank1_svd_work(R) * sizeof(double));
+                u.iwork = malloc(3 * R * sizeof(size_t));
+                ok = u.b && u.work && u.iwork;
+                if (ok) {
+                    u.dg = u.b + R;
+                    u.lam = u.dg + R;
+                    u.q2 = u.lam + R;
+                    u.gm = u.q2 + R * R;
+                    u.wv = u.gm + (M * M > N * N ? M * M : N * N);
+                }
+            } else {
+                size_t ysz = K * R, usz = K * R + M * M + N * N;
+                w.y = malloc(ysz * sizeof(double));
+                w.y2 = malloc(ysz * sizeof(double));
+                w.u = malloc(usz * sizeof(double));
+                w.s = malloc((K + M + N + R) * sizeof(double));
+                w.vt = malloc(R * R * sizeof(double));
+                w.big = malloc(usz * sizeof(double));
+                ok = w.y && w.y2 && w.u && w.s && w.vt && w.big;
+            }
+#pragma omp for schedule(dynamic, 4)
+            for (long p = 0; p < (long)P; p++) {
+                if (!ok || failed) continue;
+                size_t q = (size_t)p / K, k = (size_t)p % K, o = host ? 0 : (size_t)p;
+                double *f1 = host ? hf : u1t + o * r1 * M, *f2 = host ? hf + r1 * M : u2t + o * r2 * N;
+                double *f3 = host ? hf + r1 * M + r2 * N : pt + o * r3 * R;
+                double *fy = host ? f3 + r3 * R : yk + o * R;
+                int bad;
+                double ta = wall();
+                if (upd) {
+                    bad = candidate_update(r, cq + q * R, gq + q * K, qq[q], k, f1, f2, f3, fy, &u);
+                } else {
+                    bad = candidate_factors(r, cq + q * R, k, f1, f2, f3, &w) != MCT_OK;
+                    memcpy(fy, cq + q * R, R * sizeof(double));
+                }
+                double tb = wall();
+                tfac += tb - ta;
+                if (!bad && host) {
+                    const double *base = upd ? r->pk + k * K * r3 : r->c0;
+                    scores[p] = host_core(r, base, k, fy, f1, f2, f3, hw, hw + K * R,
+                                          hw + K * R + r1 * N * R,
+                                          hw + K * R + r1 * N * R + r1 * r2 * R);
+                    tprod += wall() - tb;
+                }
+                if (bad) {
+#pragma omp atomic write
+                    failed = 1;
+                }
+            }
+            if (host && !hw) ok = 0;
+            if (!ok) {
+#pragma omp atomic write
+                failed = 2;
+            }
+            free(hw);
+            free(u.b);
+            free(u.work);
+            free(u.iwork);
+            free(w.y);
+            free(w.y2);
+            free(w.u);
+            free(w.s);
+            free(w.vt);
+            free(w.big);
+        }
+        MCT_CHECK(failed == 2, MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
+        MCT_CHECK(failed == 1, MCT_ERR_LAPACK,
+                  "mct_recognize: a candidate's eigen/singular value decomposition failed");
+    }
+    {
+        double el = wall() - t1, sum = tfac + tprod;
+        r->timing[1] += sum > 0 ? el * tfac / sum : el;
+        r->timing[2] += sum > 0 ? el * tprod / sum : 0.0;
+    }
+    if (r->o.products == MCT_PRODUCTS_DEVICE)
+        MCT_TRY(device_cores(r, upd ? r->pkb : r->c0b, upd, P, yk, u1t, u2t, pt, scores));
 cleanup:
-    free(proj);
     free(cq);
+    free(qq);
+    free(gq);
     free(u1t);
     free(u2t);
     free(pt);
-    cl_mem all[] = {qb, pb, cqb, u1b, u2b, ptb, t1b, t2b, zb, eb};
-    for (size_t e = 0; e < sizeof all / sizeof all[0]; e++)
-        if (all[e]) clReleaseMemObject(all[e]);
+    free(yk);
     return st;
 }
 
@@ -515,8 +835,9 @@ mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, dou
         for (size_t i = 0; i < q; i++) MCT_TRY(literal_query(r, queries + i * T, scores + i * K));
     } else {
         /* chunks of queries keep the device intermediates under about 256 MiB */
-        size_t per = K * (r->r[0] * r->n + r->r[0] * r->r[1]) * (r->r[2] + 1) +
-                     K * r->r[0] * r->r[1] * r->r[2] + K * (r->r[0] * r->m + r->r[1] * r->n);
+        size_t R = r->r[2] + 1;
+        size_t per = K * ((r->r[0] * r->n + r->r[0] * r->r[1] + r->r[2] + 1) * R +
+                          r->r[0] * r->r[1] * r->r[2] + r->r[0] * r->m + r->r[1] * r->n);
         size_t chunk = per ? (32u << 20) / per : q;
         if (chunk == 0) chunk = 1;
         for (size_t i = 0; i < q; i += chunk) {

@@ -1,4 +1,4 @@
-set(MCT_C_TESTS context tensor hosvd recognize errors)
+set(MCT_C_TESTS context tensor hosvd recognize errors secular)
 foreach(t ${MCT_C_TESTS})
   add_executable(test_${t} test_${t}.c)
   target_link_libraries(test_${t} PRIVATE mocaptensor_static)

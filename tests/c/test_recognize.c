@@ -2,12 +2,14 @@
 #include "testutil.h"
 
 static mct_context *ctx;
+static mct_products g_products = MCT_PRODUCTS_AUTO;
 
 static void scores(const double *d, size_t m, size_t n, size_t t, const double *q, size_t nq,
                    mct_path path, mct_criterion crit, double *e, size_t *best) {
     mct_recognizer_options o = mct_recognizer_options_default();
     o.path = path;
     o.criterion = crit;
+    o.products = g_products;
     mct_recognizer *r = NULL;
     CHECK_OK(ctx, mct_recognizer_create(ctx, d, m, n, t, &o, &r));
     if (!r) return;
@@ -32,28 +34,59 @@ static int all_finite(const double *a, size_t n) {
     return 1;
 }
 
+/* The same argmin, or a tie: the other path's choice scores within tol of the minimum
+ * (two identical subjects give exactly tied cells, which rounding orders either way). */
+static int same_best(const size_t *b, const size_t *bref, const double *eref, size_t nq, size_t n,
+                     size_t K, double tol) {
+    for (size_t q = 0; q < nq; q++) {
+        size_t k = b[2 * q] * n + b[2 * q + 1], kr = bref[2 * q] * n + bref[2 * q + 1];
+        if (k != kr && eref[q * K + k] > eref[q * K + kr] * (1 + tol) + 1e-300) return 0;
+    }
+    return 1;
+}
+
 static void fast_vs_literal(size_t m, size_t n, size_t t, size_t nq, double tol, const char *what,
                             double *d_in) {
     size_t K = m * n;
     double *d = d_in ? d_in : rand_array(K * t), *q = rand_array(nq * t);
     double *ef = malloc(nq * K * sizeof(double)), *el = malloc(nq * K * sizeof(double));
+    double *es = malloc(nq * K * sizeof(double));
     size_t *bf = malloc(2 * nq * sizeof(size_t)), *bl = malloc(2 * nq * sizeof(size_t));
+    size_t *bs = malloc(2 * nq * sizeof(size_t));
     for (int crit = 0; crit < 2; crit++) {
         scores(d, m, n, t, q, nq, MCT_PATH_FAST, (mct_criterion)crit, ef, bf);
         scores(d, m, n, t, q, nq, MCT_PATH_LITERAL, (mct_criterion)crit, el, bl);
         double e = entry_rel(ef, el, nq * K);
         CHECK(all_finite(ef, nq * K) && all_finite(el, nq * K), "%s: finite scores", what);
         CHECK(e <= tol, "%s crit %d: fast vs literal %.3g > %.1g", what, crit, e, tol);
-        CHECK(memcmp(bf, bl, 2 * nq * sizeof(size_t)) == 0, "%s crit %d: argmin differs", what,
+        CHECK(same_best(bf, bl, el, nq, n, K, tol), "%s crit %d: argmin differs", what, crit);
+        /* the svd path (no Gram matrix) is the fast path's accuracy reference */
+        scores(d, m, n, t, q, nq, MCT_PATH_SVD, (mct_criterion)crit, es, bs);
+        double e2 = entry_rel(es, el, nq * K);
+        CHECK(e2 <= tol, "%s crit %d: svd vs literal %.3g > %.1g", what, crit, e2, tol);
+        CHECK(same_best(bs, bl, el, nq, n, K, tol), "%s crit %d: svd argmin differs", what,
               crit);
-        printf("%-40s crit %d: max entry rel diff fast/literal %.2e\n", what, crit, e);
+        /* the other place for the products: the device when AUTO chose the host, or back */
+        mct_device_info info;
+        mct_context_device_info(ctx, &info);
+        g_products = info.is_cpu ? MCT_PRODUCTS_DEVICE : MCT_PRODUCTS_HOST;
+        scores(d, m, n, t, q, nq, MCT_PATH_FAST, (mct_criterion)crit, es, bs);
+        g_products = MCT_PRODUCTS_AUTO;
+        double e3 = entry_rel(es, ef, nq * K);
+        CHECK(e3 <= tol / 10, "%s crit %d: fast, device vs host products %.3g", what, crit, e3);
+        printf("%-40s crit %d: max entry rel diff vs literal: fast %.2e, svd %.2e;"
+               " products %s vs %s %.1e\n",
+               what, crit, e, e2, info.is_cpu ? "device" : "host", info.is_cpu ? "host" : "device",
+               e3);
     }
     if (!d_in) free(d);
     free(q);
     free(ef);
     free(el);
+    free(es);
     free(bf);
     free(bl);
+    free(bs);
 }
 
 /* A database fibre as the query scores exactly 0 at its own cell, and a small perturbation
@@ -124,6 +157,24 @@ static void loso(void) {
     free(d);
 }
 
+/* A database whose T-mode singular values span `decades` orders of magnitude (motion
+ * data is like this: one dominant mean motion): fibre k = sum_c G[k, c] 10^(-decades c / K)
+ * f_c with random G and f. The fast path squares nothing the svd path does not... except
+ * its Gram matrices, so this is where it would lose digits first. */
+static void graded(size_t m, size_t n, size_t t, double decades, double tol, const char *what) {
+    size_t K = m * n;
+    double *g = rand_array(K * K), *f = rand_array(K * t), *d = calloc(K * t, sizeof(double));
+    for (size_t k = 0; k < K; k++)
+        for (size_t c = 0; c < K; c++) {
+            double w = g[k * K + c] * pow(10.0, -decades * (double)c / (double)K);
+            for (size_t s = 0; s < t; s++) d[k * t + s] += w * f[c * t + s];
+        }
+    fast_vs_literal(m, n, t, 2, tol, what, d);
+    free(g);
+    free(f);
+    free(d);
+}
+
 int main(void) {
     ctx = test_context();
     rng_seed(99);
@@ -132,6 +183,12 @@ int main(void) {
     fast_vs_literal(1, 4, 9, 2, 1e-8, "one subject 1x4x9", NULL);
     fast_vs_literal(3, 1, 7, 2, 1e-8, "one action 3x1x7", NULL);
     fast_vs_literal(5, 4, 12, 2, 1e-6, "T < M*N: 5x4x12", NULL);
+    fast_vs_literal(15, 5, 120, 1, 1e-8, "random 15x5x120", NULL);
+    graded(10, 3, 200, 3.0, 1e-8, "graded 10x3x200, 3 decades");
+    graded(10, 3, 200, 6.0, 1e-8, "graded 10x3x200, 6 decades");
+    /* over 9 decades the literal path's own smallest core entries carry about
+     * eps * 1e9 ~ 2e-7 relative error: measured fast 3.7e-9, svd 1.6e-8 */
+    graded(10, 3, 200, 9.0, 1e-7, "graded 10x3x200, 9 decades");
     self_and_continuity();
     degenerate();
     loso();
