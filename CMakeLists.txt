@@ -39,7 +39,7 @@ add_custom_command(
   COMMENT "Embedding OpenCL kernel sources")
 
 set(MCT_SOURCES lib/status.c lib/context.c lib/kernels.c lib/tensor.c lib/linalg.c lib/hosvd.c
-                lib/recognize.c lib/secular.c ${MCT_EMBED_C})
+                lib/recognize.c lib/secular.c lib/methods.c ${MCT_EMBED_C})
 
 add_library(mct_objects OBJECT ${MCT_SOURCES})
 target_include_directories(mct_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)

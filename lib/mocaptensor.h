@@ -291,6 +291,181 @@ mct_status mct_leave_one_subject_out(mct_context *ctx, const double *d, size_t m
                                      size_t t, const mct_recognizer_options *opts,
                                      double *accuracy, size_t *confusion, size_t *predicted);
 
+/* ------------------------------------------------------------------------ */
+/* Beyond the paper: multilinear, nearest-neighbour and PCA recognizers      */
+/* (lib/methods.c). The same feature vectors as the paper's recognizer.      */
+/* ------------------------------------------------------------------------ */
+
+/** Every recognition method; mct_leave_one_subject_out_samples takes one. */
+typedef enum mct_method {
+    MCT_METHOD_PAPER = 0,                  /* core substitution (mct_recognizer)              */
+    MCT_METHOD_MULTILINEAR = 1,            /* per-action ridge least squares                 */
+    MCT_METHOD_MULTILINEAR_PROJECTION = 2, /* multilinear projection, rank-1 person x action */
+    MCT_METHOD_NEAREST = 3,                /* Euclidean 1-NN over the training samples       */
+    MCT_METHOD_NEAREST_MEAN = 4,           /* nearest class mean                             */
+    MCT_METHOD_PCA = 5                     /* 1-NN in the training samples' PCA coefficients */
+} mct_method;
+
+/** A predicted subject that the method does not name (the nearest class mean). */
+#define MCT_NO_SUBJECT ((size_t)-1)
+
+/*
+ * Multilinear model (Vasilescu, "Human Motion Signatures", ICPR 2002;
+ * Vasilescu and Terzopoulos, multilinear projection, 2007) of a database
+ * D (M people x N actions x T): D ~ Z x1 U1 x2 U2 x3 U3 (HOSVD truncated to
+ * ranks r1, r2, r3). For action a, B_a = Z x2 U2[a,:] x3 U3 = U3 W_a (T x r1,
+ * W_a = Z x2 U2[a,:] as r3 x r1) spans that action's motions over people:
+ * D[i, a, :] = B_a U1[i, :]^T, so the signature of database person i is row i
+ * of U1.
+ */
+typedef struct mct_multilinear_options {
+    /* Per-mode ranks (r1, r2, r3); a 0 entry keeps the singular values of
+     * that unfolding above tol * sigma_1. A rank above min(I_n, J_n) is
+     * MCT_ERR_RANK. Default {0, 0, 0}. */
+    size_t rank[3];
+    /* [0, 1); 0 uses the HOSVD's numerical rank. Default 1e-10. */
+    double tol;
+    /* lambda of the ridge, relative: the absolute weight is
+     * ridge * ||Z||_F^2 / (N r1), the mean eigenvalue of B_a^T B_a over the
+     * actions, so it does not change with the scale of the data. >= 0;
+     * 0 is the minimum-norm least-squares solution. Default 1e-6. */
+    double ridge;
+} mct_multilinear_options;
+
+mct_multilinear_options mct_multilinear_options_default(void);
+
+typedef struct mct_multilinear mct_multilinear;
+
+/**
+ * Build the model of D (M x N x T; finite, not all zero; D is not kept).
+ * Precomputes W_a (r3 x r1) and the ridge operators S_a = (W_a^T W_a +
+ * lambda I)^+ W_a^T (r1 x r3, from the SVD of W_a) for every action, and
+ * pinv(Z_(3)) ((r1 r2) x r3), so a query costs one pass over T (U3^T d on
+ * the device) plus products with these small matrices.
+ */
+mct_status mct_multilinear_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
+                                  const mct_multilinear_options *opts, mct_multilinear **out);
+void mct_multilinear_destroy(mct_multilinear *ml);
+
+/** The core's shape (r1, r2, r3). */
+void mct_multilinear_ranks(const mct_multilinear *ml, size_t *rank);
+/** Copy U_{mode+1}: U1 (M x r1), U2 (N x r2) or U3 (T x r3), C order. */
+mct_status mct_multilinear_factor(const mct_multilinear *ml, size_t mode, double *u);
+/** Copy the core Z (r1 x r2 x r3). */
+mct_status mct_multilinear_core(const mct_multilinear *ml, double *core);
+
+/**
+ * Per-action least squares for Q queries d (Q x T):
+ *   p_a = argmin_p ||d - B_a p||^2 + lambda ||p||^2 = S_a U3^T d,
+ *   residuals[q, a] = ||d - B_a p_a||^2 (the penalty is not added);
+ * the action of least residual wins (ties: the smallest index), and the
+ * person is the row i of U1 nearest (Euclidean) to that action's p_a.
+ * residuals (Q x N), signatures (Q x N x r1: p_a for every action) and best
+ * (Q x 2: person i*, action j*) may each be NULL.
+ */
+mct_status mct_multilinear_recognize(mct_multilinear *ml, const double *queries, size_t q,
+                                     double *residuals, double *signatures, size_t *best);
+
+/**
+ * Multilinear projection: simultaneous person and action of Q queries.
+ * y = U3^T d; R = pinv(Z_(3)) y reshaped to r1 x r2 (row-major: R[b, k] is
+ * entry b * r2 + k; Z_(3) is the r3 x (r1 r2) numpy-order unfolding, pinv
+ * drops singular values <= max(r3, r1 r2) * DBL_EPSILON * sigma_1); the best
+ * rank-1 approximation R ~ s u v^T (leading singular triple, |u| = |v| = 1).
+ * action_sim[q, j] = |<U2[j,:], v>| / |U2[j,:]| and person_sim[q, i] =
+ * |<U1[i,:], u>| / |U1[i,:]| (cosines, sign-invariant; 0 for a zero row);
+ * best (Q x 2) = the argmax of each (ties: the smallest index). person
+ * (Q x r1) = s u and action (Q x r2) = v, with the sign making
+ * <U2[j*,:], v> >= 0, so R ~ person action^T. Every output may be NULL.
+ */
+mct_status mct_multilinear_project(mct_multilinear *ml, const double *queries, size_t q,
+                                   double *action_sim, double *person_sim, double *person,
+                                   double *action, size_t *best);
+
+/**
+ * Synthesis: motions[q] (T) = Z x1 p_q x2 U2[a_q,:] x3 U3 = B_{a_q} p_q for
+ * the signatures p (Q x r1) and actions a (Q entries below N).
+ */
+mct_status mct_multilinear_synthesize(mct_multilinear *ml, const double *signatures,
+                                      const size_t *actions, size_t q, double *motions);
+
+/* Nearest neighbour, nearest class mean and PCA over labelled samples. */
+typedef struct mct_nearest_options {
+    /* MCT_METHOD_NEAREST (default), MCT_METHOD_NEAREST_MEAN or MCT_METHOD_PCA. */
+    mct_method method;
+    /* PCA: components kept; 0 chooses them by pca_energy. At most min(S, T)
+     * (else MCT_ERR_RANK); components whose singular value is <= max(S, T) *
+     * DBL_EPSILON * s_1 are never kept (their directions are arbitrary; S
+     * centred samples span at most S - 1), mct_nearest_sizes says how many are. */
+    size_t pca_rank;
+    /* PCA with pca_rank 0: the fewest leading components whose squared
+     * singular values reach this fraction of the centred samples' total, in
+     * (0, 1]. Default 0.99. */
+    double pca_energy;
+} mct_nearest_options;
+
+mct_nearest_options mct_nearest_options_default(void);
+
+typedef struct mct_nearest mct_nearest;
+
+/**
+ * Build from S samples x (S x T) with labels (S entries; the classes are
+ * 0 .. C-1, C = max label + 1, and for the class mean every class needs a
+ * sample). The prototypes are the samples (NEAREST), the C class means
+ * (NEAREST_MEAN), or the samples' PCA coefficients (PCA: centred by the
+ * samples' mean; components = the leading right singular vectors of the
+ * centred S x T matrix, each with its largest-magnitude entry positive).
+ */
+mct_status mct_nearest_create(mct_context *ctx, const double *x, size_t s, size_t t,
+                              const size_t *labels, const mct_nearest_options *opts,
+                              mct_nearest **out);
+void mct_nearest_destroy(mct_nearest *nn);
+
+/** Number of prototypes P (S, or C for the class mean), classes C, and the
+ * length of a prototype (T, or the PCA rank). Any pointer may be NULL. */
+void mct_nearest_sizes(const mct_nearest *nn, size_t *prototypes, size_t *classes, size_t *length);
+
+/**
+ * Classify Q queries (Q x T): distances (Q x P) = squared Euclidean distance
+ * to every prototype in the prototype space, as ||d||^2 - 2 <d, x_p> +
+ * ||x_p||^2 with the inner products one device matrix product (clamped at
+ * 0); nearest (Q) = the index of the least (ties: the smallest), label (Q) =
+ * its label. Each output may be NULL.
+ */
+mct_status mct_nearest_classify(mct_nearest *nn, const double *queries, size_t q,
+                                double *distances, size_t *nearest, size_t *label);
+
+/** Options of every method, for mct_leave_one_subject_out_samples. */
+typedef struct mct_method_options {
+    mct_method method; /* default MCT_METHOD_PAPER */
+    mct_recognizer_options paper;
+    mct_multilinear_options multilinear;
+    mct_nearest_options nearest; /* its `method` is ignored: the field above decides */
+} mct_method_options;
+
+mct_method_options mct_method_options_default(void);
+
+/**
+ * Leave-one-subject-out over S labelled takes x (S x T), every take a query
+ * (the protocol of issue 5). subjects and labels (S entries each) number
+ * subjects 0 .. M-1 and actions 0 .. N-1 (M, N = max + 1; at least 2
+ * subjects must have takes). For each subject p with takes, a model of the
+ * method is built from the other subjects' takes and queried with all of
+ * p's takes. The tensor methods (paper, multilinear, projection) use the
+ * database D[i', j] = mean of subject i's takes of action j over the
+ * training subjects i in increasing order (renumbered i'); each such cell
+ * needs a take. The sample methods use the training takes themselves.
+ * accuracy = correct actions / queries; confusion (N x N, may be NULL)
+ * counts true action (row) against predicted (column); predicted (S x 2,
+ * may be NULL) = (subject, action) predicted for every take, the subject
+ * numbered as in `subjects` (the nearest sample's subject for nearest and
+ * PCA; MCT_NO_SUBJECT for the class mean).
+ */
+mct_status mct_leave_one_subject_out_samples(mct_context *ctx, const double *x, size_t s, size_t t,
+                                             const size_t *subjects, const size_t *labels,
+                                             const mct_method_options *opts, double *accuracy,
+                                             size_t *confusion, size_t *predicted);
+
 #ifdef __cplusplus
 }
 #endif

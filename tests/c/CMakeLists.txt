@@ -1,4 +1,4 @@
-set(MCT_C_TESTS context tensor hosvd recognize errors secular)
+set(MCT_C_TESTS context tensor hosvd recognize errors secular methods)
 foreach(t ${MCT_C_TESTS})
   add_executable(test_${t} test_${t}.c)
   target_link_libraries(test_${t} PRIVATE mocaptensor_static)
@@ -15,6 +15,14 @@ if(VALGRIND)
                    --error-exitcode=3 --suppressions=${CMAKE_CURRENT_SOURCE_DIR}/valgrind.supp
                    $<TARGET_FILE:test_errors>)
   set_tests_properties(c_errors_valgrind PROPERTIES
+    ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache;OPENBLAS_NUM_THREADS=1"
+    TIMEOUT 600)
+  # the methods' tests include their error paths (lib/methods.c); about 35 s under valgrind
+  add_test(NAME c_methods_valgrind
+           COMMAND ${VALGRIND} --quiet --leak-check=full --errors-for-leak-kinds=definite,indirect
+                   --error-exitcode=3 --suppressions=${CMAKE_CURRENT_SOURCE_DIR}/valgrind.supp
+                   $<TARGET_FILE:test_methods>)
+  set_tests_properties(c_methods_valgrind PROPERTIES
     ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache;OPENBLAS_NUM_THREADS=1"
     TIMEOUT 600)
 endif()
