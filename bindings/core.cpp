@@ -199,8 +199,10 @@ mct_recognizer_options recognizer_options(const std::string &criterion, const st
         o.path = MCT_PATH_FAST;
     else if (path == "literal")
         o.path = MCT_PATH_LITERAL;
+    else if (path == "svd")
+        o.path = MCT_PATH_SVD;
     else
-        raise_value("path: expected 'fast' or 'literal', got '" + path + "'");
+        raise_value("path: expected 'fast', 'svd' or 'literal', got '" + path + "'");
     if (!(std::isfinite(floor) && floor >= 0))
         raise_value("floor: expected a finite number >= 0, got " + std::string(py::str(py::float_(floor))));
     if (!(rank_tol >= 0 && rank_tol < 1))
@@ -462,17 +464,27 @@ struct Recognizer {
     ContextPtr ctx;
     mct_recognizer *r = nullptr;
     size_t m = 0, n = 0, t = 0;
-    std::string criterion, path;
+    std::string criterion, path, products;
     double floor = 0, rank_tol = 0;
 
     Recognizer(const darray &d, const std::string &criterion_, const std::string &path_,
-               double floor_, double rank_tol_, const py::object &context)
-        : criterion(criterion_), path(path_), floor(floor_), rank_tol(rank_tol_) {
+               double floor_, double rank_tol_, const py::object &context,
+               const std::string &products_)
+        : criterion(criterion_), path(path_), products(products_), floor(floor_),
+          rank_tol(rank_tol_) {
         auto s = database_shape(d, 1);
         m = s[0];
         n = s[1];
         t = s[2];
         mct_recognizer_options o = recognizer_options(criterion, path, floor, rank_tol);
+        if (products == "auto")
+            o.products = MCT_PRODUCTS_AUTO;
+        else if (products == "device")
+            o.products = MCT_PRODUCTS_DEVICE;
+        else if (products == "host")
+            o.products = MCT_PRODUCTS_HOST;
+        else
+            raise_value("products: expected 'auto', 'device' or 'host', got '" + products + "'");
         ctx = resolve(context);
         const double *dp = d.data();
         call(*ctx, [&](mct_context *c) { return mct_recognizer_create(c, dp, m, n, t, &o, &r); });
@@ -623,15 +635,26 @@ PYBIND11_MODULE(_core, mod) {
 
     py::class_<Recognizer>(mod, "Recognizer", "The paper's recognizer over a database D (M, N, T).")
         .def(py::init<const darray &, const std::string &, const std::string &, double, double,
-                      const py::object &>(),
+                      const py::object &, const std::string &>(),
              py::arg("D"), py::arg("criterion") = "relative", py::arg("path") = "fast",
-             py::arg("floor") = 1e-12, py::arg("rank_tol") = 1e-10, ctx_arg)
+             py::arg("floor") = 1e-12, py::arg("rank_tol") = 1e-10, ctx_arg,
+             py::arg("products") = "auto")
         .def_property_readonly("ranks", &Recognizer::ranks, "The database core's shape (r1, r2, r3).")
         .def_property_readonly("shape", [](const Recognizer &r) { return py::make_tuple(r.m, r.n, r.t); })
         .def_readonly("criterion", &Recognizer::criterion)
         .def_readonly("path", &Recognizer::path)
         .def_readonly("floor", &Recognizer::floor)
         .def_readonly("rank_tol", &Recognizer::rank_tol)
+        .def_readonly("products", &Recognizer::products)
+        .def_property_readonly(
+            "timings",
+            [](const Recognizer &r) {
+                double s[4];
+                mct_recognizer_timings(r.r, s);
+                return py::make_tuple(s[0], s[1], s[2], s[3]);
+            },
+            "Seconds by phase since creation: (pass over T, candidate factors, core products, "
+            "comparison).")
         .def("recognize", &Recognizer::recognize, py::arg("queries"),
              "queries (Q, T) -> (scores (Q, M, N), best (Q, 2) int64); (T,) -> ((M, N), (2,)).");
 

@@ -413,9 +413,14 @@ def recognition_scores(
     criterion : {"relative", "frobenius"}, optional
         ``"relative"``: ``sum |Z - Z'| / |Z|`` over the core entries with
         ``|Z| > floor * max|Z|``; ``"frobenius"``: ``||Z - Z'||_F / ||Z||_F``.
-    path : {"fast", "literal"}, optional
-        ``"fast"``: exact compressed recomputation, batched on the device;
-        ``"literal"``: a full HOSVD of every substituted tensor (slow, a reference).
+    path : {"fast", "svd", "literal"}, optional
+        ``"fast"``: exact compression to the span of the database and the
+        query, then every candidate's factors by secular-equation SVD updates
+        (O((MN)^2) each) and its core by a few small matrix products;
+        ``"svd"``: the same compression with three LAPACK SVDs per candidate
+        (slower, the fast path's accuracy reference); ``"literal"``: a full
+        HOSVD of every substituted tensor (slowest, the paper's algorithm as
+        written). All three agree to about 1e-12 on well-conditioned data.
     floor : float, optional
         Relative threshold of the ``"relative"`` criterion (``>= 0``).
     rank_tol : float, optional

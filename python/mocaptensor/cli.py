@@ -211,7 +211,7 @@ def main(argv=None) -> int:
 
     def common(sp):
         sp.add_argument("--criterion", default="relative", choices=("relative", "frobenius"))
-        sp.add_argument("--path", default="fast", choices=("fast", "literal"))
+        sp.add_argument("--path", default="fast", choices=("fast", "svd", "literal"))
         sp.add_argument("--frames", type=int, default=64, help="frames after resampling")
         sp.add_argument(
             "--representation", default="euler", choices=("euler", "sincos", "rotvec")

@@ -32,7 +32,7 @@ __all__ = [
 
 _TAKES = ("mean", "first")
 _CRITERIA = ("relative", "frobenius")
-_PATHS = ("fast", "literal")
+_PATHS = ("fast", "svd", "literal")
 
 
 class Recognition(NamedTuple):
@@ -100,9 +100,10 @@ class MotionRecognizer:
     ----------
     criterion : {"relative", "frobenius"}, optional
         Core difference measure (see :func:`mocaptensor.recognition_scores`).
-    path : {"fast", "literal"}, optional
-        ``"fast"``: exact compressed recomputation on the device;
-        ``"literal"``: a full HOSVD per candidate (slow, a reference).
+    path : {"fast", "svd", "literal"}, optional
+        ``"fast"``: exact compressed recomputation by SVD updates (the default);
+        ``"svd"``: the same with three LAPACK SVDs per candidate (its accuracy
+        reference); ``"literal"``: a full HOSVD per candidate (slow, a reference).
     floor : float, optional
         Relative floor of the ``"relative"`` criterion.
     rank_tol : float, optional

@@ -48,9 +48,15 @@ def test_scores_fast_literal_and_reference_agree(shape, criterion):
     expected = ref.recognition_scores(D, queries, criterion=criterion)
     fast = mct.recognition_scores(D, queries, criterion=criterion, path="fast")
     literal = mct.recognition_scores(D, queries, criterion=criterion, path="literal")
-    assert fast.shape == literal.shape == (4, M, N)
+    svd = mct.recognition_scores(D, queries, criterion=criterion, path="svd")
+    assert fast.shape == literal.shape == svd.shape == (4, M, N)
     _entrywise_close(literal, expected)
     _entrywise_close(fast, expected)
+    _entrywise_close(svd, expected)
+    # where the candidates' cores are multiplied out changes rounding only
+    for products in ("device", "host"):
+        rec = mct._core.Recognizer(D, criterion=criterion, products=products)
+        _entrywise_close(rec.recognize(queries)[0], expected)
     assert literal[3, 0, 0] == pytest.approx(0.0, abs=1e-12 * literal.max())  # query = D[0, 0]
     assert fast[3, 0, 0] == pytest.approx(0.0, abs=1e-12 * fast.max())
 
@@ -100,8 +106,10 @@ def test_recognition_errors():
         mct.recognition_scores(bad, np.ones(17))
     with pytest.raises(ValueError, match=r"criterion: expected 'relative' or 'frobenius'"):
         mct.recognition_scores(D, np.ones(17), criterion="l1")
-    with pytest.raises(ValueError, match=r"path: expected 'fast' or 'literal'"):
+    with pytest.raises(ValueError, match=r"path: expected 'fast', 'svd' or 'literal'"):
         mct.recognition_scores(D, np.ones(17), path="slow")
+    with pytest.raises(ValueError, match=r"products: expected 'auto', 'device' or 'host'"):
+        mct._core.Recognizer(D, products="gpu")
     with pytest.raises(ValueError, match=r"floor: expected a finite number >= 0"):
         mct.recognition_scores(D, np.ones(17), floor=-1)
     with pytest.raises(ValueError, match=r"rank_tol: expected a number in \[0, 1\)"):
@@ -123,7 +131,7 @@ def _clustered_database(rng, M, N, T, noise):
     return protos[None] + style + noise * rng.standard_normal((M, N, T))
 
 
-@pytest.mark.parametrize("path", ["fast", "literal"])
+@pytest.mark.parametrize("path", ["fast", "svd", "literal"])
 def test_loso_tensor_matches_reference(path):
     rng = np.random.default_rng(24)
     D = _clustered_database(rng, 4, 3, 12, 0.3)
