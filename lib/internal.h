@@ -129,10 +129,11 @@ void mct_sign_largest_positive(double *u, size_t m, size_t k);
 
 /* Singular values and right singular vectors of [diag(d); z^T] (d >= 0, any order), i.e. the
  * eigenpairs of diag(d)^2 + z z^T, by the secular equation (secular.c): sigma descending, v
- * row-major n x n (vectors as columns). work holds mct_rank1_svd_work(n) doubles, iwork 3 n
- * entries. Returns 0, or the LAPACK dlasd4 failure (> 0). */
+ * row-major n x n with the vectors as columns (transposed: as rows). work holds
+ * mct_rank1_svd_work(n) doubles, iwork 3 n entries. Returns 0, or the LAPACK dlasd4 failure
+ * (> 0). */
 size_t mct_rank1_svd_work(size_t n);
 int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, double *v,
-                  double *work, size_t *iwork);
+                  int transposed, double *work, size_t *iwork);
 
 #endif

@@ -416,15 +416,22 @@ static mct_status candidate_factors(const mct_recognizer *r, const double *cq, s
     return MCT_OK;
 }
 
-/* [diag(d); z^T]'s singular values and right vectors by the secular equation; through
- * the explicit Gram matrix and LAPACK when dlasd4 does not converge. 0 on success. */
-static int svd_rank1(size_t n, const double *d, const double *z, double *sigma, double *v,
+/* [diag(d); z^T]'s singular values and right vectors (as the rows of vt) by the secular
+ * equation; through the explicit Gram matrix and LAPACK when dlasd4 does not converge. 0 on
+ * success. */
+static int svd_rank1(size_t n, const double *d, const double *z, double *sigma, double *vt,
                      double *work, size_t *iwork) {
-    if (mct_rank1_svd(n, d, z, sigma, v, work, iwork) == 0) return 0;
+    if (mct_rank1_svd(n, d, z, sigma, vt, 1, work, iwork) == 0) return 0;
     for (size_t i = 0; i < n; i++)
-        for (size_t j = 0; j < n; j++) v[i * n + j] = (i == j ? d[i] * d[i] : 0.0) + z[i] * z[j];
-    if (mct_syev_desc(NULL, v, n, sigma) != MCT_OK) return -1;
+        for (size_t j = 0; j < n; j++) vt[i * n + j] = (i == j ? d[i] * d[i] : 0.0) + z[i] * z[j];
+    if (mct_syev_desc(NULL, vt, n, sigma) != MCT_OK) return -1;
     for (size_t i = 0; i < n; i++) sigma[i] = sqrt(fmax(sigma[i], 0.0));
+    for (size_t i = 0; i < n; i++) /* columns to rows */
+        for (size_t j = i + 1; j < n; j++) {
+            double t = vt[i * n + j];
+            vt[i * n + j] = vt[j * n + i];
+            vt[j * n + i] = t;
+        }
     return 0;
 }
 
@@ -525,13 +532,19 @@ typedef struct {
 } uscratch;
 
 /* Eigenvectors of the symmetric n x n g (destroyed) as sign-aligned transposed
- * factor rows: ut[a, i] = +-v_a[i] for a < rank, aligned with old (n x rank). */
+ * factor rows: ut[a, i] = +-v_a[i] for a < rank, aligned with old (n x rank).
+ * Column-major LAPACK on the symmetric g: no transposes, and vector a (ascending
+ * order) lands in row a of g. */
 static int gram_factor(double *g, size_t n, double *w, const double *old, size_t rank,
                        double *ut) {
-    if (mct_syev_desc(NULL, g, n, w) != MCT_OK) return -1;
+    if (LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w) != 0)
+        return -1;
     for (size_t a = 0; a < rank; a++) {
-        double sg = align_sign(old, rank, g, n, n, a);
-        for (size_t i = 0; i < n; i++) ut[a * n + i] = sg * g[i * n + a];
+        const double *v = g + (n - 1 - a) * n; /* the a-th largest */
+        double s = 0;
+        for (size_t i = 0; i < n; i++) s += old[i * rank + a] * v[i];
+        double sg = s < 0 ? -1.0 : 1.0;
+        for (size_t i = 0; i < n; i++) ut[a * n + i] = sg * v[i];
     }
     return 0;
 }
@@ -546,22 +559,19 @@ static int candidate_update(const mct_recognizer *r, const double *cq, const dou
     size_t M = r->m, N = r->n, K = r->k, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
     const double *qk = r->qk + k * r3 * r3, *gf = r->gf + k * K;
     /* T mode: the SVD of [diag(lk, 0); b^T] with b = [Q_k^T c; beta] */
-    for (size_t e = 0; e < r3; e++) {
-        double s = 0;
-        for (size_t i = 0; i < r3; i++) s += qk[i * r3 + e] * cq[i];
-        yk[e] = s;
-    }
+    cblas_dgemv(CblasRowMajor, CblasTrans, (int)r3, (int)r3, 1.0, qk, (int)r3, cq, 1, 0.0, yk, 1);
     yk[r3] = cq[r3];
     memcpy(w->dg, r->lk + k * r3, r3 * sizeof(double));
     w->dg[r3] = 0.0;
     if (svd_rank1(R, w->dg, yk, w->lam, w->q2, w->work, w->iwork) != 0) return -1;
     /* the candidate's basis is diag(Q_k, 1) Q2; its column c against the database's
      * e_c: (Q_k Q2)[c, c] */
-    for (size_t c = 0; c < r3; c++) {
+    for (size_t c = 0; c < r3; c++) { /* q2 holds the vectors as rows */
+        const double *v = w->q2 + c * R;
         double s = 0;
-        for (size_t i = 0; i < r3; i++) s += qk[c * r3 + i] * w->q2[i * R + c];
+        for (size_t i = 0; i < r3; i++) s += qk[c * r3 + i] * v[i];
         double sg = s < 0 ? -1.0 : 1.0;
-        for (size_t e = 0; e < R; e++) pt[c * R + e] = sg * w->q2[e * R + c];
+        for (size_t e = 0; e < R; e++) pt[c * R + e] = sg * v[e];
     }
     /* modes 1 and 2: the database's Grams with the substituted subject's (action's)
      * row and column changed by the query's inner products */

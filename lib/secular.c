@@ -45,8 +45,14 @@ static void sort_idx(size_t *idx, const double *key, size_t n, int descending) {
     }
 }
 
+/* Its O(n^2) loops are division-bound; clones for AVX-512 and AVX2 let them run 8 or
+ * 4 divisions at a time where the CPU has them (GCC picks one at load time), while
+ * the library itself is built for the baseline x86-64. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
 int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, double *v,
-                  double *work, size_t *iwork) {
+                  int transposed, double *work, size_t *iwork) {
     if (n == 0) return 0;
     double *dw = work, *zw = dw + n, *dl = zw + n, *wv = dl + n, *lam = wv + n, *zh = lam + n;
     double *delta = zh + n, *plus = delta + n * n, *x = plus + n * n;
@@ -113,7 +119,7 @@ int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, dou
     memset(x, 0, n * n * sizeof(double));
     if (k == 1) {
         lam[0] = hypot(dl[0], wv[0]);
-        x[nd[0] * n + 0] = 1.0;
+        x[0 * n + nd[0]] = 1.0;
     } else if (k >= 2) {
         double nw = sqrt(nw2), rho = nw2;
         for (size_t i = 0; i < k; i++) wv[i] /= nw;
@@ -125,47 +131,61 @@ int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, dou
         }
         /* Gu-Eisenstat (dlasd8): zh_i^2 = prod_j (d_i^2 - s_j^2) / prod_{j != i} (d_i^2 - d_j^2),
          * every difference in factored form */
+        /* branch-free inner loops over i (they vectorize): the j = i factor's
+         * denominator is made 1 afterwards by dividing it back out */
         for (size_t i = 0; i < k; i++) zh[i] = 1.0;
-        for (size_t j = 0; j < k; j++)
-            for (size_t i = 0; i < k; i++) {
-                double f = delta[j * k + i] * plus[j * k + i];
-                if (i != j) f /= (dl[i] - dl[j]) * (dl[i] + dl[j]);
-                zh[i] *= f;
-            }
-        for (size_t i = 0; i < k; i++) zh[i] = copysign(sqrt(fabs(zh[i])), wv[i]);
-        /* v_j(i) = zh_i / ((d_i - s_j)(d_i + s_j)), normalized */
         for (size_t j = 0; j < k; j++) {
-            double nrm = 0;
+            const double *dj = delta + j * k, *pj2 = plus + j * k;
+            double dd = dl[j];
             for (size_t i = 0; i < k; i++) {
-                double vv = zh[i] / (delta[j * k + i] * plus[j * k + i]);
-                x[nd[i] * n + j] = vv;
+                double den = (dl[i] - dd) * (dl[i] + dd);
+                zh[i] *= dj[i] * pj2[i] / (i == j ? 1.0 : den);
+            }
+        }
+        for (size_t i = 0; i < k; i++) zh[i] = copysign(sqrt(fabs(zh[i])), wv[i]);
+        /* v_j(i) = zh_i / ((d_i - s_j)(d_i + s_j)), normalized; built in delta's place
+         * (column j of delta is no longer needed once column j of v is made) */
+        for (size_t j = 0; j < k; j++) {
+            double *vj = delta + j * k, nrm = 0;
+            const double *pj2 = plus + j * k;
+            for (size_t i = 0; i < k; i++) {
+                double vv = zh[i] / (vj[i] * pj2[i]);
+                vj[i] = vv;
                 nrm += vv * vv;
             }
             nrm = 1.0 / sqrt(nrm);
-            for (size_t i = 0; i < k; i++) x[nd[i] * n + j] *= nrm;
+            for (size_t i = 0; i < k; i++) x[j * n + nd[i]] = vj[i] * nrm;
         }
     }
     for (size_t w = 0, c = k; w < n; w++)
         if (defl[w]) {
             lam[c] = dw[w];
-            x[w * n + c] = 1.0;
+            x[c * n + w] = 1.0;
             c++;
         }
-    /* undo the deflation rotations, last first (rows of x) */
+    /* x holds the vectors as rows (x[c * n + w]); undo the deflation rotations, last first */
     for (size_t e = nrot; e-- > 0;) {
         const double *rt = rsave + 4 * e;
         size_t p = (size_t)rt[0], qq = (size_t)rt[1];
         double c = rt[2], s = rt[3];
         for (size_t col = 0; col < n; col++) {
-            double xa = x[p * n + col], ya = x[qq * n + col];
-            x[p * n + col] = c * xa - s * ya;
-            x[qq * n + col] = s * xa + c * ya;
+            double xa = x[col * n + p], ya = x[col * n + qq];
+            x[col * n + p] = c * xa - s * ya;
+            x[col * n + qq] = s * xa + c * ya;
         }
     }
     for (size_t c = 0; c < n; c++) order[c] = c;
     sort_idx(order, lam, n, 1);
     for (size_t c = 0; c < n; c++) sigma[c] = lam[order[c]];
-    for (size_t w = 0; w < n; w++)
-        for (size_t c = 0; c < n; c++) v[perm[w] * n + c] = x[w * n + order[c]];
+    if (transposed) {
+        for (size_t c = 0; c < n; c++) {
+            const double *xc = x + order[c] * n;
+            double *vc = v + c * n;
+            for (size_t w = 0; w < n; w++) vc[perm[w]] = xc[w];
+        }
+    } else {
+        for (size_t w = 0; w < n; w++)
+            for (size_t c = 0; c < n; c++) v[perm[w] * n + c] = x[order[c] * n + w];
+    }
     return 0;
 }

@@ -20,7 +20,16 @@ static void check_case(const char *name, size_t n, const double *d, const double
     size_t *iwork = malloc(3 * n * sizeof(size_t));
     double *a = calloc((n + 1) * n, sizeof(double)), *sv = malloc(n * sizeof(double));
     double *superb = malloc(n * sizeof(double));
-    int info = mct_rank1_svd(n, d, z, sig, v, work, iwork);
+    int info = mct_rank1_svd(n, d, z, sig, v, 0, work, iwork);
+    /* the transposed output is the same matrix */
+    double *vt = malloc(n * n * sizeof(double)), *s2 = malloc(n * sizeof(double));
+    CHECK(mct_rank1_svd(n, d, z, s2, vt, 1, work, iwork) == 0, "%s: transposed", name);
+    int same = memcmp(s2, sig, n * sizeof(double)) == 0;
+    for (size_t i = 0; i < n; i++)
+        for (size_t c = 0; c < n; c++) same &= vt[c * n + i] == v[i * n + c];
+    CHECK(same, "%s: transposed output differs", name);
+    free(vt);
+    free(s2);
     CHECK(info == 0, "%s: mct_rank1_svd info %d", name, info);
     for (size_t i = 0; i < n; i++) {
         a[i * n + i] = d[i];
