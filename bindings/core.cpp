@@ -567,6 +567,8 @@ class Error(RuntimeError):
 
 }  // namespace
 
+void register_methods(py::module_ &mod);  // appended at the end of this file
+
 PYBIND11_MODULE(_core, mod) {
     mod.doc() = "Compiled core of mocaptensor (OpenCL tensor kernels, HOSVD, recognizer); "
                 "use the functions of the mocaptensor package instead.";
@@ -662,4 +664,333 @@ PYBIND11_MODULE(_core, mod) {
             py::arg("criterion") = "relative", py::arg("path") = "fast", py::arg("floor") = 1e-12,
             py::arg("rank_tol") = 1e-10, ctx_arg,
             "Returns (accuracy, confusion (N, N) int64, predicted (M, N, 2) int64).");
+    register_methods(mod);
+}
+
+// ---------------------------------------------------------------------------
+// beyond the paper: multilinear, nearest neighbour, PCA (lib/methods.c)
+// ---------------------------------------------------------------------------
+
+namespace {
+
+using larray = py::array_t<int64_t, py::array::c_style | py::array::forcecast>;
+
+std::string num_str(double v) { return std::string(py::str(py::float_(v))); }
+
+// ranks: None (numerical ranks), or 3 entries, each an int >= 1 or None.
+void parse_ranks(const py::object &ranks, size_t out[3]) {
+    out[0] = out[1] = out[2] = 0;
+    if (ranks.is_none()) return;
+    std::vector<py::object> items;
+    for (py::handle h : ranks) items.push_back(py::reinterpret_borrow<py::object>(h));
+    if (items.size() != 3)
+        raise_value("ranks: expected 3 entries (r1, r2, r3), got " + std::to_string(items.size()));
+    for (size_t k = 0; k < 3; k++) {
+        if (items[k].is_none()) continue;
+        long long r = items[k].cast<long long>();
+        if (r < 1)
+            raise_value("ranks[" + std::to_string(k) + "]: expected an int >= 1 or None, got " +
+                        std::to_string(r));
+        out[k] = static_cast<size_t>(r);
+    }
+}
+
+mct_multilinear_options multilinear_options(const py::object &ranks, double tol, double ridge) {
+    mct_multilinear_options o = mct_multilinear_options_default();
+    parse_ranks(ranks, o.rank);
+    if (!(tol >= 0 && tol < 1))
+        raise_value("rank_tol: expected a number in [0, 1), got " + num_str(tol));
+    if (!(std::isfinite(ridge) && ridge >= 0))
+        raise_value("ridge: expected a finite number >= 0, got " + num_str(ridge));
+    o.tol = tol;
+    o.ridge = ridge;
+    return o;
+}
+
+mct_method parse_method(const std::string &m) {
+    if (m == "paper") return MCT_METHOD_PAPER;
+    if (m == "multilinear") return MCT_METHOD_MULTILINEAR;
+    if (m == "multilinear-projection") return MCT_METHOD_MULTILINEAR_PROJECTION;
+    if (m == "nearest") return MCT_METHOD_NEAREST;
+    if (m == "nearest-mean") return MCT_METHOD_NEAREST_MEAN;
+    if (m == "pca") return MCT_METHOD_PCA;
+    raise_value("method: expected 'paper', 'multilinear', 'multilinear-projection', 'nearest', "
+                "'nearest-mean' or 'pca', got '" + m + "'");
+}
+
+mct_nearest_options nearest_options(const std::string &method, long long pca_rank,
+                                    double pca_energy) {
+    mct_nearest_options o = mct_nearest_options_default();
+    o.method = parse_method(method);
+    if (o.method != MCT_METHOD_NEAREST && o.method != MCT_METHOD_NEAREST_MEAN &&
+        o.method != MCT_METHOD_PCA)
+        raise_value("method: expected 'nearest', 'nearest-mean' or 'pca', got '" + method + "'");
+    if (pca_rank < 0) raise_value("pca_rank: expected an int >= 1 or 0 (by energy), got " +
+                                  std::to_string(pca_rank));
+    if (!(pca_energy > 0 && pca_energy <= 1))
+        raise_value("pca_energy: expected a number in (0, 1], got " + num_str(pca_energy));
+    o.pca_rank = static_cast<size_t>(pca_rank);
+    o.pca_energy = pca_energy;
+    return o;
+}
+
+// Rows of a (Q, T) or (T,) query argument; `single` tells which it was.
+size_t query_rows(const darray &queries, size_t t, bool &single, const char *name = "queries") {
+    auto qs = shape_of(queries);
+    single = qs.size() == 1;
+    if (!((qs.size() == 1 || qs.size() == 2) && qs.back() == t && (single || qs[0] > 0)))
+        raise_value(std::string(name) + ": expected shape (Q, " + std::to_string(t) + ") or (" +
+                    std::to_string(t) + ",), got " + shape_str(qs));
+    return single ? 1 : qs[0];
+}
+
+std::vector<size_t> out_shape(bool single, size_t q, std::vector<size_t> rest) {
+    if (!single) rest.insert(rest.begin(), q);
+    return rest;
+}
+
+// A 1-d array of non-negative int labels with n entries.
+std::vector<size_t> index_vector(const larray &a, size_t n, const char *name) {
+    auto s = shape_of(a);
+    if (s.size() != 1 || s[0] != n)
+        raise_value(std::string(name) + ": expected shape (" + std::to_string(n) + ",), got " +
+                    shape_str(s));
+    std::vector<size_t> v(n);
+    const int64_t *p = a.data();
+    for (size_t k = 0; k < n; k++) {
+        if (p[k] < 0)
+            raise_value(std::string(name) + "[" + std::to_string(k) +
+                        "]: expected an index >= 0, got " + std::to_string(p[k]));
+        v[k] = static_cast<size_t>(p[k]);
+    }
+    return v;
+}
+
+struct Multilinear {
+    ContextPtr ctx;
+    mct_multilinear *ml = nullptr;
+    size_t m = 0, n = 0, t = 0, r[3] = {0, 0, 0};
+    double rank_tol = 0, ridge = 0;
+
+    Multilinear(const darray &d, const py::object &ranks, double rank_tol_, double ridge_,
+                const py::object &context)
+        : rank_tol(rank_tol_), ridge(ridge_) {
+        auto s = database_shape(d, 1);
+        m = s[0];
+        n = s[1];
+        t = s[2];
+        mct_multilinear_options o = multilinear_options(ranks, rank_tol, ridge);
+        ctx = resolve(context);
+        const double *dp = d.data();
+        call(*ctx, [&](mct_context *c) { return mct_multilinear_create(c, dp, m, n, t, &o, &ml); });
+        mct_multilinear_ranks(ml, r);
+    }
+    Multilinear(const Multilinear &) = delete;
+    Multilinear &operator=(const Multilinear &) = delete;
+    ~Multilinear() {
+        if (!ml) return;
+        std::lock_guard<std::mutex> lock(ctx->mu);
+        mct_multilinear_destroy(ml);
+    }
+
+    py::tuple ranks() const { return py::make_tuple(r[0], r[1], r[2]); }
+
+    py::list factors() const {
+        py::list out;
+        const size_t rows[3] = {m, n, t};
+        for (size_t k = 0; k < 3; k++) {
+            py::array_t<double> u(pyshape({rows[k], r[k]}));
+            mct_multilinear_factor(ml, k, u.mutable_data());
+            out.append(u);
+        }
+        return out;
+    }
+
+    py::array_t<double> core() const {
+        py::array_t<double> z(pyshape({r[0], r[1], r[2]}));
+        mct_multilinear_core(ml, z.mutable_data());
+        return z;
+    }
+
+    py::tuple recognize(const darray &queries) {
+        bool single;
+        size_t q = query_rows(queries, t, single);
+        py::array_t<double> res(pyshape(out_shape(single, q, {n})));
+        py::array_t<double> sig(pyshape(out_shape(single, q, {n, r[0]})));
+        std::vector<size_t> best(2 * q);
+        const double *qp = queries.data();
+        double *rp = res.mutable_data(), *sp = sig.mutable_data();
+        size_t *bp = best.data();
+        call(*ctx, [&](mct_context *) { return mct_multilinear_recognize(ml, qp, q, rp, sp, bp); });
+        return py::make_tuple(res, sig, to_int64(best, out_shape(single, q, {2})));
+    }
+
+    py::tuple project(const darray &queries) {
+        bool single;
+        size_t q = query_rows(queries, t, single);
+        py::array_t<double> as(pyshape(out_shape(single, q, {n})));
+        py::array_t<double> ps(pyshape(out_shape(single, q, {m})));
+        py::array_t<double> pv(pyshape(out_shape(single, q, {r[0]})));
+        py::array_t<double> av(pyshape(out_shape(single, q, {r[1]})));
+        std::vector<size_t> best(2 * q);
+        const double *qp = queries.data();
+        double *a1 = as.mutable_data(), *a2 = ps.mutable_data(), *a3 = pv.mutable_data(),
+               *a4 = av.mutable_data();
+        size_t *bp = best.data();
+        call(*ctx, [&](mct_context *) {
+            return mct_multilinear_project(ml, qp, q, a1, a2, a3, a4, bp);
+        });
+        return py::make_tuple(as, ps, pv, av, to_int64(best, out_shape(single, q, {2})));
+    }
+
+    py::array_t<double> synthesize(const darray &signatures, const larray &actions) {
+        bool single;
+        size_t q = query_rows(signatures, r[0], single, "signatures");
+        auto as = shape_of(actions);
+        bool ok = single ? as.empty() || (as.size() == 1 && as[0] == 1)
+                         : as.size() == 1 && as[0] == q;
+        if (!ok)
+            raise_value("actions: expected " +
+                        std::string(single ? "one action" : "shape (" + std::to_string(q) + ",)") +
+                        " for signatures of shape " + shape_str(shape_of(signatures)) + ", got " +
+                        shape_str(as));
+        std::vector<size_t> a(q);
+        const int64_t *ap = actions.data();
+        for (size_t k = 0; k < q; k++) {
+            if (ap[k] < 0 || static_cast<size_t>(ap[k]) >= n)
+                raise_value("actions[" + std::to_string(k) + "]: expected an action in 0.." +
+                            std::to_string(n - 1) + ", got " + std::to_string(ap[k]));
+            a[k] = static_cast<size_t>(ap[k]);
+        }
+        py::array_t<double> out(pyshape(out_shape(single, q, {t})));
+        const double *sp = signatures.data();
+        double *op = out.mutable_data();
+        call(*ctx, [&](mct_context *) {
+            return mct_multilinear_synthesize(ml, sp, a.data(), q, op);
+        });
+        return out;
+    }
+};
+
+struct Nearest {
+    ContextPtr ctx;
+    mct_nearest *nn = nullptr;
+    size_t s = 0, t = 0, p = 0, c = 0, len = 0;
+    std::string method;
+
+    Nearest(const darray &x, const larray &labels, const std::string &method_, long long pca_rank,
+            double pca_energy, const py::object &context)
+        : method(method_) {
+        auto xs = shape_of(x);
+        if (xs.size() != 2 || xs[0] == 0 || xs[1] == 0)
+            raise_value("X: expected shape (S, T) with S, T >= 1, got " + shape_str(xs));
+        s = xs[0];
+        t = xs[1];
+        std::vector<size_t> lab = index_vector(labels, s, "labels");
+        mct_nearest_options o = nearest_options(method, pca_rank, pca_energy);
+        ctx = resolve(context);
+        const double *xp = x.data();
+        call(*ctx, [&](mct_context *cc) {
+            return mct_nearest_create(cc, xp, s, t, lab.data(), &o, &nn);
+        });
+        mct_nearest_sizes(nn, &p, &c, &len);
+    }
+    Nearest(const Nearest &) = delete;
+    Nearest &operator=(const Nearest &) = delete;
+    ~Nearest() {
+        if (!nn) return;
+        std::lock_guard<std::mutex> lock(ctx->mu);
+        mct_nearest_destroy(nn);
+    }
+
+    py::tuple classify(const darray &queries) {
+        bool single;
+        size_t q = query_rows(queries, t, single);
+        py::array_t<double> dist(pyshape(out_shape(single, q, {p})));
+        std::vector<size_t> near(q), lab(q);
+        const double *qp = queries.data();
+        double *dp = dist.mutable_data();
+        call(*ctx, [&](mct_context *) {
+            return mct_nearest_classify(nn, qp, q, dp, near.data(), lab.data());
+        });
+        auto sh = out_shape(single, q, {});
+        return py::make_tuple(dist, to_int64(near, sh), to_int64(lab, sh));
+    }
+};
+
+py::tuple loso_samples(const darray &x, const larray &subjects, const larray &labels,
+                       const std::string &method, const std::string &criterion,
+                       const std::string &path, double floor, double rank_tol,
+                       const py::object &ranks, double ridge, long long pca_rank,
+                       double pca_energy, const py::object &context) {
+    auto xs = shape_of(x);
+    if (xs.size() != 2 || xs[0] == 0 || xs[1] == 0)
+        raise_value("X: expected shape (S, T) with S, T >= 1, got " + shape_str(xs));
+    size_t s = xs[0], t = xs[1];
+    std::vector<size_t> sub = index_vector(subjects, s, "subjects");
+    std::vector<size_t> lab = index_vector(labels, s, "labels");
+    mct_method_options o = mct_method_options_default();
+    o.method = parse_method(method);
+    o.paper = recognizer_options(criterion, path, floor, rank_tol);
+    o.multilinear = multilinear_options(ranks, rank_tol, ridge);
+    o.nearest = nearest_options("nearest", pca_rank, pca_energy);
+    size_t n = 0;
+    for (size_t v : lab) n = std::max(n, v + 1);
+    ContextPtr c = resolve(context);
+    double accuracy = 0;
+    std::vector<size_t> confusion(n * n), predicted(2 * s);
+    const double *xp = x.data();
+    call(*c, [&](mct_context *ctx) {
+        return mct_leave_one_subject_out_samples(ctx, xp, s, t, sub.data(), lab.data(), &o,
+                                                 &accuracy, confusion.data(), predicted.data());
+    });
+    py::array_t<int64_t> pred(pyshape({s, 2}));
+    int64_t *pp = pred.mutable_data();
+    for (size_t k = 0; k < 2 * s; k++)
+        pp[k] = predicted[k] == MCT_NO_SUBJECT ? -1 : static_cast<int64_t>(predicted[k]);
+    return py::make_tuple(accuracy, to_int64(confusion, {n, n}), pred);
+}
+
+}  // namespace
+
+void register_methods(py::module_ &mod) {
+    const auto ctx_arg = py::arg("context") = py::none();
+    py::class_<Multilinear>(mod, "Multilinear",
+                            "Multilinear model (Vasilescu 2002) of a database D (M, N, T).")
+        .def(py::init<const darray &, const py::object &, double, double, const py::object &>(),
+             py::arg("D"), py::arg("ranks") = py::none(), py::arg("rank_tol") = 1e-10,
+             py::arg("ridge") = 1e-6, ctx_arg)
+        .def_property_readonly("ranks", &Multilinear::ranks, "The core's shape (r1, r2, r3).")
+        .def_property_readonly(
+            "shape", [](const Multilinear &ml) { return py::make_tuple(ml.m, ml.n, ml.t); })
+        .def_property_readonly("factors", &Multilinear::factors,
+                               "[U1 (M, r1), U2 (N, r2), U3 (T, r3)].")
+        .def_property_readonly("core", &Multilinear::core, "Z (r1, r2, r3).")
+        .def_readonly("rank_tol", &Multilinear::rank_tol)
+        .def_readonly("ridge", &Multilinear::ridge)
+        .def("recognize", &Multilinear::recognize, py::arg("queries"),
+             "queries (Q, T) -> (residuals (Q, N), signatures (Q, N, r1), best (Q, 2) int64).")
+        .def("project", &Multilinear::project, py::arg("queries"),
+             "queries (Q, T) -> (action_sim (Q, N), person_sim (Q, M), person (Q, r1), "
+             "action (Q, r2), best (Q, 2) int64).")
+        .def("synthesize", &Multilinear::synthesize, py::arg("signatures"), py::arg("actions"),
+             "signatures (Q, r1), actions (Q,) int -> motions (Q, T).");
+    py::class_<Nearest>(mod, "Nearest", "1-NN, nearest class mean or PCA 1-NN over samples (S, T).")
+        .def(py::init<const darray &, const larray &, const std::string &, long long, double,
+                      const py::object &>(),
+             py::arg("X"), py::arg("labels"), py::arg("method") = "nearest",
+             py::arg("pca_rank") = 0, py::arg("pca_energy") = 0.99, ctx_arg)
+        .def_readonly("method", &Nearest::method)
+        .def_property_readonly("n_prototypes", [](const Nearest &nn) { return nn.p; })
+        .def_property_readonly("n_classes", [](const Nearest &nn) { return nn.c; })
+        .def_property_readonly("length", [](const Nearest &nn) { return nn.len; },
+                               "T, or the number of PCA components kept.")
+        .def("classify", &Nearest::classify, py::arg("queries"),
+             "queries (Q, T) -> (distances (Q, P), nearest (Q,) int64, label (Q,) int64).");
+    mod.def("leave_one_subject_out_samples", &loso_samples, py::arg("X"), py::arg("subjects"),
+            py::arg("labels"), py::arg("method") = "paper", py::arg("criterion") = "relative",
+            py::arg("path") = "fast", py::arg("floor") = 1e-12, py::arg("rank_tol") = 1e-10,
+            py::arg("ranks") = py::none(), py::arg("ridge") = 1e-6, py::arg("pca_rank") = 0,
+            py::arg("pca_energy") = 0.99, ctx_arg,
+            "Returns (accuracy, confusion (N, N) int64, predicted (S, 2) int64; -1: no subject).");
 }

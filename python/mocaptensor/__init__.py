@@ -59,6 +59,7 @@ from .synth import EMOTIONS, gait_skeleton, synthesize_gait_corpus, write_corpus
 from .synthesis import MultilinearMotionModel, motion_from_features, synthesize_motions
 
 _CORE_NAMES = [
+    "METHODS",
     "Context",
     "Error",
     "HOSVDResult",
@@ -106,6 +107,7 @@ else:
         unfolding_gram,
     )
     from .recognizer import (
+        METHODS,
         LOSOResult,
         MotionRecognizer,
         Prediction,
@@ -117,6 +119,7 @@ __all__ = [
     "BANDAI_CONTENTS",
     "BANDAI_STYLES",
     "EMOTIONS",
+    "METHODS",
     "Context",
     "Corpus",
     "Error",

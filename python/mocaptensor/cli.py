@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 
 CORPORA = ("demo", "hdm05", "bandai")
+# mocaptensor.recognizer.METHODS, spelled out so that the CLI imports without the extension
+METHODS = ("paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca")
 
 
 def _spec(args):
@@ -55,7 +57,7 @@ def _confusion_text(confusion: np.ndarray, labels) -> str:
     return "\n".join(rows)
 
 
-def _evaluate(corpus, args, out: Path, title: str):
+def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_name="confusion.png"):
     from . import leave_one_subject_out
     from .render import plot_confusion
 
@@ -70,13 +72,17 @@ def _evaluate(corpus, args, out: Path, title: str):
         path=args.path,
         every_take=True,
         progress=not args.quiet,
+        method=method,
     )
     seconds = time.perf_counter() - t0
     n = len(res.predictions)
     z = 1.96
     p = res.accuracy
     half = z * np.sqrt(p * (1 - p) / n) if n else 0.0
-    print(f"{title}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, T = {corpus.shape[2]}")
+    print(
+        f"{title}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, T = {corpus.shape[2]}, "
+        f"method {method}"
+    )
     print(
         f"leave-one-subject-out accuracy {100 * p:.1f}% ({round(p * n)}/{n} queries; "
         f"95% CI +-{100 * half:.1f}), chance {100 / len(res.classes):.1f}%, {seconds:.2f} s"
@@ -84,8 +90,8 @@ def _evaluate(corpus, args, out: Path, title: str):
     print("confusion (rows: true action, columns: recognized action):")
     print(_confusion_text(np.asarray(res.confusion), list(res.classes)))
     out.mkdir(parents=True, exist_ok=True)
-    png = out / "confusion.png"
-    plot_confusion(np.asarray(res.confusion), list(res.classes), png, title=title)
+    png = out / png_name
+    plot_confusion(np.asarray(res.confusion), list(res.classes), png, title=f"{title} ({method})")
     print(f"wrote {png}")
     return res
 
@@ -122,7 +128,24 @@ def cmd_demo(args) -> int:
 def cmd_evaluate(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         corpus, _ = _load(args.corpus, args, Path(tmp))
-        _evaluate(corpus, args, Path(args.out), args.corpus)
+        if args.method != "all":
+            _evaluate(corpus, args, Path(args.out), args.corpus, args.method)
+            return 0
+        rows = []
+        for method in METHODS:
+            t0 = time.perf_counter()
+            res = _evaluate(
+                corpus, args, Path(args.out), args.corpus, method, f"confusion_{method}.png"
+            )
+            seconds = time.perf_counter() - t0
+            n = len(res.predictions)
+            half = 1.96 * np.sqrt(res.accuracy * (1 - res.accuracy) / n) if n else 0.0
+            rows.append((method, res.accuracy, half, n, seconds))
+            print()
+        print(f"{args.corpus}: leave-one-subject-out, chance {100 / corpus.shape[1]:.1f}%")
+        print(f"{'method':<24}{'accuracy':>10}{'95% CI':>10}{'queries':>9}{'seconds':>9}")
+        for method, acc, half, n, sec in rows:
+            print(f"{method:<24}{100 * acc:>9.1f}%{100 * half:>9.1f}%{n:>9d}{sec:>9.2f}")
     return 0
 
 
@@ -133,7 +156,7 @@ def cmd_recognize(args) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         corpus, _ = _load(args.corpus, args, Path(tmp))
-    model = MotionRecognizer(criterion=args.criterion, path=args.path)
+    model = MotionRecognizer(criterion=args.criterion, path=args.path, method=args.method)
     model.fit(
         corpus.take_vectors,
         [corpus.subjects[s] for s in corpus.take_subjects],
@@ -231,12 +254,19 @@ def main(argv=None) -> int:
     e = sub.add_parser("evaluate", help="leave-one-subject-out on a corpus")
     e.add_argument("corpus", help=f"one of {CORPORA} or a folder (with --pattern or --index)")
     common(e)
+    e.add_argument(
+        "--method",
+        default="paper",
+        choices=(*METHODS, "all"),
+        help="recognizer (all: every one, with a summary table)",
+    )
     e.add_argument("--out", default="evaluate-output")
     e.set_defaults(func=cmd_evaluate)
     r = sub.add_parser("recognize", help="recognize motion files against a corpus")
     r.add_argument("files", nargs="+")
     r.add_argument("--corpus", required=True)
     r.add_argument("--asf", help="ASF skeleton for AMC files")
+    r.add_argument("--method", default="paper", choices=METHODS, help="recognizer")
     common(r)
     r.set_defaults(func=cmd_recognize)
     y = sub.add_parser(

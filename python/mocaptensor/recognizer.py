@@ -1,10 +1,13 @@
-"""The paper's recognizer as a scikit-learn style estimator, and its validation.
+"""The recognizers as a scikit-learn style estimator, and their validation.
 
 :class:`MotionRecognizer` builds the person x action x motion database tensor
 ``D`` (``M x N x T``) from labelled feature vectors (see
 :func:`mocaptensor.features.features` for turning a motion into one) and
-recognizes new motions by core substitution (:func:`mocaptensor.recognition_scores`).
-:func:`leave_one_subject_out` validates it the way the paper does.
+recognizes new motions by core substitution (:func:`mocaptensor.recognition_scores`,
+``method="paper"``), by the multilinear model of Vasilescu (``"multilinear"``,
+``"multilinear-projection"``), or by the baselines over the training takes
+(``"nearest"``, ``"nearest-mean"``, ``"pca"``); every method runs in the C library.
+:func:`leave_one_subject_out` validates them the way the paper does.
 
 The estimator follows scikit-learn's conventions without depending on it:
 ``__init__`` only stores the parameters, :meth:`MotionRecognizer.fit` returns
@@ -23,6 +26,7 @@ import numpy as np
 from . import _core
 
 __all__ = [
+    "METHODS",
     "LOSOResult",
     "MotionRecognizer",
     "Prediction",
@@ -33,6 +37,21 @@ __all__ = [
 _TAKES = ("mean", "first")
 _CRITERIA = ("relative", "frobenius")
 _PATHS = ("fast", "svd", "literal")
+#: Values of ``method`` (:class:`MotionRecognizer`, :func:`leave_one_subject_out`).
+METHODS = ("paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca")
+_TENSOR_METHODS = ("paper", "multilinear", "multilinear-projection")
+_PARAMS = (
+    "criterion",
+    "path",
+    "floor",
+    "rank_tol",
+    "takes",
+    "method",
+    "ranks",
+    "ridge",
+    "pca_rank",
+    "pca_energy",
+)
 
 
 class Recognition(NamedTuple):
@@ -43,10 +62,14 @@ class Recognition(NamedTuple):
     action : hashable
         The recognized action (an entry of ``classes_``).
     subject : hashable
-        The subject whose cell matched best (an entry of ``subjects_``).
-    scores : ndarray, shape (M, N)
-        ``scores[i, j]``: core difference when the motion replaces subject
-        ``subjects_[i]``'s take of action ``classes_[j]``; smallest is best.
+        The subject whose cell matched best (an entry of ``subjects_``); for the
+        other methods see :meth:`MotionRecognizer.predict_subject` (None for
+        ``"nearest-mean"``).
+    scores : ndarray
+        The method's scores of the motion (:meth:`MotionRecognizer.decision_scores`
+        without the query axis); for ``"paper"``, shape (M, N), ``scores[i, j]``:
+        core difference when the motion replaces subject ``subjects_[i]``'s take
+        of action ``classes_[j]``. Smallest is best.
     """
 
     action: Any
@@ -94,12 +117,34 @@ def _as_motions(motions, name: str) -> np.ndarray:
 
 
 class MotionRecognizer:
-    """Core-substitution motion recognizer of Kalanov, Ohya, Ogata and Takada.
+    """Motion recognizer: the paper's core substitution, multilinear models, baselines.
+
+    ``method`` chooses the recognizer (all run in the C library, on the OpenCL device):
+
+    ``"paper"`` (default)
+        Core substitution of Kalanov, Ohya, Ogata and Takada over the database
+        tensor ``D`` (M subjects x N actions x T).
+    ``"multilinear"``
+        Vasilescu (ICPR 2002): ``D ~ Z x1 U1 x2 U2 x3 U3`` (HOSVD truncated to
+        ``ranks``); for each action ``a``, ``B_a = Z x2 U2[a] x3 U3`` spans its
+        motions over people; the query's signature ``p_a = argmin |d - B_a p|^2 +
+        lam |p|^2`` (``lam = ridge * |Z|_F^2 / (N r1)``); the least residual
+        ``|d - B_a p_a|^2`` names the action, the row of ``U1`` nearest to ``p_a``
+        the subject.
+    ``"multilinear-projection"``
+        Vasilescu and Terzopoulos (2007): ``R = pinv(Z_(3)) U3^T d`` as an
+        ``r1 x r2`` matrix, its best rank-1 approximation ``s u v^T``; the row of
+        ``U2`` of largest ``|cos|`` with ``v`` is the action, of ``U1`` with ``u``
+        the subject.
+    ``"nearest"``, ``"nearest-mean"``, ``"pca"``
+        Baselines over the training takes themselves (not cell means): Euclidean
+        1-NN, the nearest class mean, and 1-NN in the coefficients of the takes'
+        PCA (``pca_rank`` components, or the fewest reaching ``pca_energy``).
 
     Parameters
     ----------
     criterion : {"relative", "frobenius"}, optional
-        Core difference measure (see :func:`mocaptensor.recognition_scores`).
+        Core difference measure of ``"paper"`` (see :func:`mocaptensor.recognition_scores`).
     path : {"fast", "svd", "literal"}, optional
         ``"fast"``: exact compressed recomputation by SVD updates (the default);
         ``"svd"``: the same with three LAPACK SVDs per candidate (its accuracy
@@ -111,7 +156,22 @@ class MotionRecognizer:
     takes : {"mean", "first"}, optional
         What a database cell holds when a (subject, action) pair has several
         takes: their mean (they are time-normalized feature vectors of one
-        length) or the first one given (the others are ignored).
+        length) or the first one given (the others are ignored). Only the
+        tensor methods (``"paper"``, ``"multilinear"``, ``"multilinear-projection"``)
+        have a database.
+    method : str, optional
+        One of :data:`METHODS` (see above).
+    ranks : sequence of 3 (int or None), optional
+        Multilinear methods: HOSVD ranks ``(r1, r2, r3)``; None entries (or
+        ``ranks=None``) keep the singular values above ``rank_tol * sigma_1``.
+    ridge : float, optional
+        ``"multilinear"``: the ridge weight, relative to the mean eigenvalue of
+        ``B_a^T B_a`` (so it does not depend on the scale of the features);
+        the default 1e-6 only stabilizes rank-deficient bases.
+    pca_rank : int or None, optional
+        ``"pca"``: components kept; None chooses them by ``pca_energy``.
+    pca_energy : float, optional
+        ``"pca"``: fraction of the centred takes' energy kept, in (0, 1].
 
     Attributes
     ----------
@@ -124,7 +184,11 @@ class MotionRecognizer:
     n_takes_ : ndarray of int64, shape (M, N)
         How many training takes each cell had.
     ranks_ : tuple of int
-        Shape ``(r1, r2, r3)`` of the database's core.
+        Shape ``(r1, r2, r3)`` of the database's core (tensor methods),
+        ``(n_components,)`` (``"pca"``) or ``()`` (``"nearest"``, ``"nearest-mean"``).
+    samples_ : ndarray, shape (S, T)
+        The training takes (sample methods only; their subjects and classes as
+        indices in ``sample_subjects_`` and ``sample_classes_``).
 
     Examples
     --------
@@ -139,18 +203,28 @@ class MotionRecognizer:
         floor: float = 1e-12,
         rank_tol: float = 1e-10,
         takes: str = "mean",
+        method: str = "paper",
+        ranks=None,
+        ridge: float = 1e-6,
+        pca_rank: int | None = None,
+        pca_energy: float = 0.99,
     ):
         self.criterion = criterion
         self.path = path
         self.floor = floor
         self.rank_tol = rank_tol
         self.takes = takes
+        self.method = method
+        self.ranks = ranks
+        self.ridge = ridge
+        self.pca_rank = pca_rank
+        self.pca_energy = pca_energy
 
     # -- scikit-learn protocol -------------------------------------------------
 
     def get_params(self, deep: bool = True) -> dict:
         """Parameters of the estimator, as given to ``__init__``."""
-        return {k: getattr(self, k) for k in ("criterion", "path", "floor", "rank_tol", "takes")}
+        return {k: getattr(self, k) for k in _PARAMS}
 
     def set_params(self, **params) -> MotionRecognizer:
         """Set parameters; a fitted model must be fitted again afterwards."""
@@ -183,6 +257,10 @@ class MotionRecognizer:
             raise ValueError(f"path: expected one of {_PATHS}, got {self.path!r}")
         if self.takes not in _TAKES:
             raise ValueError(f"takes: expected one of {_TAKES}, got {self.takes!r}")
+        if self.method not in METHODS:
+            raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
+        if self.ranks is not None and (np.ndim(self.ranks) != 1 or len(self.ranks) != 3):
+            raise ValueError(f"ranks: expected None or 3 entries (r1, r2, r3), got {self.ranks!r}")
 
     def fit(self, motions, subjects: Sequence[Hashable], labels: Sequence[Hashable]):
         """Build the database tensor from labelled feature vectors.
@@ -221,6 +299,18 @@ class MotionRecognizer:
         si = {s: k for k, s in enumerate(subj)}
         ci = {c: k for k, c in enumerate(cls)}
         M, N, T = len(subj), len(cls), X.shape[1]
+        self.__dict__.pop("_recognizer", None)
+        for name in ("database_", "n_takes_", "samples_", "sample_subjects_", "sample_classes_"):
+            self.__dict__.pop(name, None)
+        if self.method not in _TENSOR_METHODS:
+            self.subjects_ = _label_array(subj)
+            self.classes_ = _label_array(cls)
+            self.samples_ = np.ascontiguousarray(X)
+            self.sample_subjects_ = np.array([si[s] for s in subjects], dtype=np.int64)
+            self.sample_classes_ = np.array([ci[c] for c in labels], dtype=np.int64)
+            rec = self._get_recognizer()
+            self.ranks_ = (rec.length,) if self.method == "pca" else ()
+            return self
         D = np.zeros((M, N, T))
         counts = np.zeros((M, N), dtype=np.int64)
         for row, s, c in zip(X, subjects, labels):
@@ -237,7 +327,6 @@ class MotionRecognizer:
             )
         if self.takes == "mean":
             D /= counts[:, :, None]
-        self.__dict__.pop("_recognizer", None)
         self.subjects_ = _label_array(subj)
         self.classes_ = _label_array(cls)
         self.database_ = D
@@ -246,17 +335,55 @@ class MotionRecognizer:
         return self
 
     def _check_fitted(self) -> None:
-        if not hasattr(self, "database_"):
+        if not hasattr(self, "database_") and not hasattr(self, "samples_"):
             raise ValueError("this MotionRecognizer is not fitted yet; call fit() first")
 
     def _get_recognizer(self):
         rec = self.__dict__.get("_recognizer")
         if rec is None:
-            rec = _core.Recognizer(
-                self.database_, self.criterion, self.path, float(self.floor), float(self.rank_tol)
-            )
+            method = self.method
+            if method == "paper":
+                rec = _core.Recognizer(
+                    self.database_,
+                    self.criterion,
+                    self.path,
+                    float(self.floor),
+                    float(self.rank_tol),
+                )
+            elif method in _TENSOR_METHODS:
+                ranks = None if self.ranks is None else list(self.ranks)
+                rec = _core.Multilinear(
+                    self.database_, ranks, float(self.rank_tol), float(self.ridge)
+                )
+            else:
+                rec = _core.Nearest(
+                    self.samples_,
+                    self.sample_classes_,
+                    method,
+                    int(self.pca_rank or 0),
+                    float(self.pca_energy),
+                )
             self._recognizer = rec
         return rec
+
+    def _run(self, q: np.ndarray):
+        """(raw scores, best (Q, 2): subject index or -1, class index) of the queries q."""
+        rec = self._get_recognizer()
+        if self.method == "paper":
+            return rec.recognize(q)
+        if self.method == "multilinear":
+            residuals, _, best = rec.recognize(q)
+            return residuals, best
+        if self.method == "multilinear-projection":
+            action_sim, _, _, _, best = rec.project(q)
+            return 1.0 - action_sim, best
+        dist, near, label = rec.classify(q)
+        subj = (
+            np.full(len(near), -1, dtype=np.int64)
+            if self.method == "nearest-mean"
+            else self.sample_subjects_[near]
+        )
+        return dist, np.stack([subj, label], axis=1)
 
     # -- prediction -------------------------------------------------------------
 
@@ -264,7 +391,7 @@ class MotionRecognizer:
         q = np.asarray(X)
         if np.iscomplexobj(q) or not np.issubdtype(q.dtype, np.number):
             raise ValueError(f"X: expected real numbers, got dtype {q.dtype}")
-        T = self.database_.shape[2]
+        T = (self.database_ if hasattr(self, "database_") else self.samples_).shape[-1]
         if q.ndim == 1:
             q = q[None, :]
         if q.ndim != 2 or q.shape[1] != T or q.shape[0] == 0:
@@ -272,7 +399,7 @@ class MotionRecognizer:
         return q
 
     def decision_scores(self, X) -> np.ndarray:
-        """Core differences of every query at every database cell.
+        """The method's own scores of every query; smallest is best.
 
         Parameters
         ----------
@@ -281,18 +408,62 @@ class MotionRecognizer:
 
         Returns
         -------
-        ndarray, shape (Q, M, N)
-            ``[q, i, j]``: query ``q`` substituted for subject ``subjects_[i]``,
-            action ``classes_[j]``; smallest is best.
+        ndarray
+            ``"paper"``: shape (Q, M, N), ``[q, i, j]`` the core difference with
+            query ``q`` substituted for subject ``subjects_[i]``, action
+            ``classes_[j]``. ``"multilinear"``: (Q, N), the residuals
+            ``|d - B_a p_a|^2``. ``"multilinear-projection"``: (Q, N),
+            ``1 - |cos|`` of the action estimate with each row of ``U2``.
+            ``"nearest"``, ``"pca"``: (Q, S), squared distances to the training
+            takes ``samples_`` (in PCA coefficients for ``"pca"``).
+            ``"nearest-mean"``: (Q, N), squared distances to the class means.
+            :meth:`action_scores` gives (Q, N) for every method.
         """
         self._check_fitted()
-        scores, _ = self._get_recognizer().recognize(self._queries(X))
+        scores, _ = self._run(self._queries(X))
         return scores
+
+    def action_scores(self, X) -> np.ndarray:
+        """One score per query and action for every method; smallest is best.
+
+        ``decision_scores`` reduced to the actions: the least over the subjects
+        (``"paper"``) or over each class's training takes (``"nearest"``,
+        ``"pca"``); the others already have one score per action.
+
+        Returns
+        -------
+        ndarray, shape (Q, N)
+            Columns ordered as ``classes_``.
+        """
+        scores = self.decision_scores(X)
+        if self.method == "paper":
+            return scores.min(axis=1)
+        if self.method in ("nearest", "pca"):
+            out = np.full((scores.shape[0], len(self.classes_)), np.inf)
+            for c in range(len(self.classes_)):
+                cols = self.sample_classes_ == c
+                if np.any(cols):
+                    out[:, c] = scores[:, cols].min(axis=1)
+            return out
+        return scores
+
+    def signatures(self, X) -> np.ndarray:
+        """``"multilinear"``: the estimated person signature of each query for every action.
+
+        Returns
+        -------
+        ndarray, shape (Q, N, r1)
+            ``p_a`` (coordinates in the rows of ``U1``: database subject ``i`` has
+            ``U1[i]``); ``Z x1 p_a x2 U2[a] x3 U3`` is the query's reconstruction.
+        """
+        if self.method != "multilinear":
+            raise ValueError(f"signatures: needs method='multilinear', not {self.method!r}")
+        self._check_fitted()
+        return self._get_recognizer().recognize(self._queries(X))[1]
 
     def _best(self, X):
         self._check_fitted()
-        scores, best = self._get_recognizer().recognize(self._queries(X))
-        return scores, best
+        return self._run(self._queries(X))
 
     def predict(self, X) -> np.ndarray:
         """Recognized action of each feature vector.
@@ -311,13 +482,20 @@ class MotionRecognizer:
         return self.classes_[best[:, 1]]
 
     def predict_subject(self, X) -> np.ndarray:
-        """Subject of the best-matching cell of each feature vector.
+        """Subject that each feature vector is most like.
+
+        The best-matching cell (``"paper"``), the row of ``U1`` nearest to the
+        signature (``"multilinear"``) or most similar to the person estimate
+        (``"multilinear-projection"``), or the nearest take's subject
+        (``"nearest"``, ``"pca"``). ``"nearest-mean"`` names no subject.
 
         Returns
         -------
         ndarray, shape (Q,)
             Entries of ``subjects_``.
         """
+        if self.method == "nearest-mean":
+            raise ValueError("predict_subject: method='nearest-mean' names no subject")
         _, best = self._best(X)
         return self.subjects_[best[:, 0]]
 
@@ -361,7 +539,8 @@ class MotionRecognizer:
             raise ValueError(f"motion: expected one feature vector of shape (T,), got {q.shape}")
         scores, best = self._best(q)
         i, j = int(best[0, 0]), int(best[0, 1])
-        return Recognition(self.classes_.tolist()[j], self.subjects_.tolist()[i], scores[0])
+        subject = self.subjects_.tolist()[i] if i >= 0 else None
+        return Recognition(self.classes_.tolist()[j], subject, scores[0])
 
 
 # ---------------------------------------------------------------------------
@@ -392,7 +571,8 @@ class LOSOResult:
         Sorted unique actions.
     predictions : list of Prediction
         ``(subject, true label, predicted label, nearest subject)`` per query,
-        subjects in sorted order, each subject's queries in input order.
+        subjects in sorted order, each subject's queries in input order
+        (nearest subject None for ``method="nearest-mean"``).
     """
 
     accuracy: float
@@ -412,12 +592,19 @@ def leave_one_subject_out(
     progress: bool = False,
     floor: float = 1e-12,
     rank_tol: float = 1e-10,
+    method: str = "paper",
+    ranks=None,
+    ridge: float = 1e-6,
+    pca_rank: int | None = None,
+    pca_energy: float = 0.99,
 ) -> LOSOResult:
     """Leave-one-subject-out validation of action recognition.
 
     For each subject ``p``, a :class:`MotionRecognizer` fitted on the other
     subjects' takes is queried with subject ``p``'s motions; a query is correct
-    when the recognized action is its label.
+    when the recognized action is its label. (The C library's
+    ``mct_leave_one_subject_out_samples`` runs the same protocol for
+    ``every_take=True``, ``takes="mean"``.)
 
     Parameters
     ----------
@@ -425,7 +612,7 @@ def leave_one_subject_out(
         Time-normalized feature vectors, one per take.
     subjects, labels : sequence of hashable, length n_samples
         Who performed each take, and which action.
-    criterion, path, floor, rank_tol, takes
+    criterion, path, floor, rank_tol, takes, method, ranks, ridge, pca_rank, pca_energy
         As in :class:`MotionRecognizer`.
     every_take : bool, optional
         Query with every take of ``p`` (default), or with one vector per
@@ -471,7 +658,18 @@ def leave_one_subject_out(
         held = np.array([s == p for s in subjects], dtype=bool)
         train = np.flatnonzero(~held)
         test = np.flatnonzero(held)
-        model = MotionRecognizer(criterion, path, floor, rank_tol, takes)
+        model = MotionRecognizer(
+            criterion,
+            path,
+            floor,
+            rank_tol,
+            takes,
+            method=method,
+            ranks=ranks,
+            ridge=ridge,
+            pca_rank=pca_rank,
+            pca_energy=pca_energy,
+        )
         model.fit(X[train], [subjects[k] for k in train], [labels[k] for k in train])
         if every_take:
             queries = X[test]
@@ -488,7 +686,7 @@ def leave_one_subject_out(
         for t, (i, j) in zip(truth, best.tolist()):
             pred = model_classes[j]
             confusion[ci[t], ci[pred]] += 1
-            predictions.append(Prediction(p, t, pred, model_subjects[i]))
+            predictions.append(Prediction(p, t, pred, model_subjects[i] if i >= 0 else None))
     total = int(confusion.sum())
     accuracy = float(np.trace(confusion)) / total if total else 0.0
     return LOSOResult(accuracy, confusion, classes, predictions)
