@@ -1,15 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite: C tests (ctest) and Python tests (pytest), after set-up.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-PYTHON=${PYTHON:-python3}
-bash scripts/setup.sh
-# PoCL keeps compiled kernels here, so a second run does not compile them again.
-export POCL_CACHE_DIR="$PWD/build/pocl-cache"
-# OpenBLAS's idle worker threads spin after each call and slow the next PoCL
-# kernel on a 2-core machine; the library's small LAPACK calls gain nothing from them.
-export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
-mkdir -p "$POCL_CACHE_DIR"
+source "$(dirname "$0")/env.sh"
+bash scripts/setup.sh --test
 cmake -S . -B build/c -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build/c -j"$(nproc)" >/dev/null
 (cd build/c && ctest --output-on-failure)
