@@ -5,8 +5,8 @@ HDM05 and 4224 for Bandai), which also test that they load, and skip when the da
 (``MOCAPTENSOR_DATA`` or ../shared/data, see :func:`mocaptensor.corpus.data_root`).
 
 Bandai is cut to five of its ten contents (every other one, all 15 styles): on this 2-core
-machine the fast path takes about 60 s for leave-one-out on all 10 x 15 cells (one API), and the
-literal path about 28 s per query on a 9 x 15 database. HDM05 is used whole.
+machine leave-one-out on all 10 x 15 cells takes 25 to 60 s per API (fast path, depending on its
+build), and the literal path about 28 s per query on a 9 x 15 database. HDM05 is used whole.
 """
 
 from __future__ import annotations
@@ -108,9 +108,10 @@ def _check_fast_equals_literal(D, queries, criterion, tol=1e-8):
     )
 
 
-# Measured max relative difference, fast vs literal (the fast path as built when this was written):
-# HDM05 1.5e-12 (relative criterion), 3.6e-14 (frobenius); Bandai 9.7e-14, 6.7e-14. The best
-# score beats the second best by 0.8 % or more for every query, so 1e-8 cannot flip an argmin.
+# Measured max relative difference, fast vs literal (the batched-SVD fast path and the
+# secular-equation one alike): HDM05 1.5e-12 (relative criterion), 3.6e-14 (frobenius); Bandai
+# 9.7e-14, 6.7e-14. The best score beats the second best by 0.8 % or more for every query, so
+# 1e-8 cannot flip an argmin.
 @pytest.mark.parametrize("criterion", ["relative", "frobenius"])
 def test_fast_and_literal_agree_on_hdm05(hdm05, criterion):
     D, queries = _fold0(hdm05)
