@@ -223,7 +223,7 @@ def cmd_info(args) -> int:
         info = device_info()
         print(f"default device: {info['platform']} / {info['device']}")
     except Exception as e:  # noqa: BLE001 - report any device failure as text
-        print(f"no usable device: {e}")
+        print(f"mocaptensor: no usable device: {e}", file=sys.stderr)
         return 1
     return 0
 

@@ -276,7 +276,7 @@ def test_python_m_usage_error(tmp_path):
 def test_python_m_without_a_usable_device(corpus_dir, tmp_path):
     p = _python_m("info", cwd=tmp_path, MCT_DEVICE="no-such-device")
     assert p.returncode == 1
-    assert "no usable device" in p.stdout and "no-such-device" in p.stdout
+    assert "no usable device" in p.stderr and "no-such-device" in p.stderr
     # a device failure (mocaptensor.Error) is a message too
     p = _python_m("evaluate", corpus_dir, "--pattern", PATTERN, "--frames", FRAMES,
                   "--out", "out", "--quiet", cwd=tmp_path, MCT_DEVICE="no-such-device")  # fmt: skip
