@@ -286,3 +286,34 @@ def test_loso_every_take_and_cell_means():
     assert first.confusion.sum() == 3 * 2
     with pytest.raises(ValueError, match=r"needs >= 2 subjects"):
         mct.leave_one_subject_out(X[:6], S[:6], L[:6])
+
+
+def test_relative_criterion_conditioning_bounds_disagreement_with_an_independent_code():
+    # E sums |Z - Z'| / |Z|: a core entry's rounding (about eps * ||Z||_F in any backward-stable
+    # HOSVD) divided by the smallest kept |Z| moves E. Two codes that compute the database core Z
+    # independently (ours vs the NumPy reference, or vs the TensorLy peer in
+    # benchmarks/bench_recognizer.py: 5.9e-8 at M=30, N=5, T=18000, where max|Z| / min|Z| is
+    # 2.6e7) can differ by that much; our three paths share Z and agree better. Here the
+    # T-mode spectrum spans 8 decades, so min|Z| is tiny: ||Z||_F / min|Z| = 5.2e10, so the
+    # bound 10 eps kappa is 1.1e-4; measured: each path vs the reference 2.0e-9..2.1e-9, fast
+    # vs svd 4.2e-10, fast vs literal 2.4e-10.
+    rng = np.random.default_rng(31)
+    M, N, T = 6, 4, 60
+    K = M * N
+    G = rng.standard_normal((K, K)) * 10.0 ** (-8.0 * np.arange(K) / K)
+    D = (G @ rng.standard_normal((K, T))).reshape(M, N, T)
+    q = rng.standard_normal((2, T))
+    core, _ = mct.hosvd(D)
+    a = np.abs(core)
+    kappa = np.linalg.norm(core) / a[a > 1e-12 * a.max()].min()
+    eps = np.finfo(float).eps
+    e_ref = ref.recognition_scores(D, q)
+    e = {p: mct.recognition_scores(D, q, path=p) for p in ("fast", "svd", "literal")}
+    bound = 10 * eps * kappa
+    for p, v in e.items():
+        err = np.max(np.abs(v - e_ref) / e_ref)
+        assert err <= bound, f"{p} vs reference {err:.2e} > 10 eps kappa = {bound:.2e}"
+    # sharing the database core, the paths agree to much better than the bound
+    for p in ("svd", "literal"):
+        err = np.max(np.abs(e["fast"] - e[p]) / e[p])
+        assert err <= 1e-3 * bound, f"fast vs {p} {err:.2e}"
