@@ -20,8 +20,6 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 find_package(Threads REQUIRED)
-# OpenMP spreads the per-candidate LAPACK calls of the fast recognizer over the cores.
-find_package(OpenMP COMPONENTS C)
 
 # ---- kernel sources embedded at build time -------------------------------
 set(MCT_KERNELS common unfold contract candidates)
@@ -39,16 +37,13 @@ add_custom_command(
   COMMENT "Embedding OpenCL kernel sources")
 
 set(MCT_SOURCES lib/status.c lib/context.c lib/kernels.c lib/tensor.c lib/linalg.c lib/hosvd.c
-                lib/recognize.c lib/secular.c lib/methods.c ${MCT_EMBED_C})
+                lib/recognize.c lib/secular.c lib/methods.c lib/parallel.c ${MCT_EMBED_C})
 
 add_library(mct_objects OBJECT ${MCT_SOURCES})
 target_include_directories(mct_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
 target_compile_definitions(mct_objects PRIVATE CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(mct_objects PUBLIC OpenCL::OpenCL PkgConfig::LAPACKE PkgConfig::OPENBLAS
                                          Threads::Threads m)
-if(OpenMP_C_FOUND)
-  target_link_libraries(mct_objects PUBLIC OpenMP::OpenMP_C)
-endif()
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(mct_objects PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 endif()
@@ -59,9 +54,6 @@ foreach(t mocaptensor mocaptensor_static)
   target_include_directories(${t} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
   target_link_libraries(${t} PUBLIC OpenCL::OpenCL PkgConfig::LAPACKE PkgConfig::OPENBLAS
                                     Threads::Threads m)
-  if(OpenMP_C_FOUND)
-    target_link_libraries(${t} PUBLIC OpenMP::OpenMP_C)
-  endif()
 endforeach()
 set_target_properties(mocaptensor_static PROPERTIES OUTPUT_NAME mocaptensor)
 set_target_properties(mocaptensor PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)

@@ -136,4 +136,11 @@ size_t mct_rank1_svd_work(size_t n);
 int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, double *v,
                   int transposed, double *work, size_t *iwork);
 
+/* A blocking parallel loop (parallel.c): fn(arg, tid) runs on nthreads threads, tid 0 on the
+ * caller's; the callee hands out work itself (an atomic counter). mct_num_threads(items):
+ * MCT_NUM_THREADS or the online CPUs, at most items and MCT_MAX_THREADS. */
+#define MCT_MAX_THREADS 64
+unsigned mct_num_threads(size_t items);
+void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *arg);
+
 #endif

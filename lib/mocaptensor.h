@@ -227,14 +227,15 @@ typedef enum mct_path {
     MCT_PATH_SVD = 2
 } mct_path;
 
-/* Where the fast and svd paths multiply out the candidates' cores. */
+/* Where the fast and svd paths run a query's products: the pass over length T and the
+ * candidates' cores. (Building the recognizer always uses the device.) */
 typedef enum mct_products {
-    /* host when the context's device is a CPU (the OpenCL runtime and OpenBLAS would
-     * share its cores, and OpenBLAS's dgemm is the faster of the two there, see
-     * docs/benchmarks.md), the device otherwise (a GPU) */
+    /* host when the context's device is a CPU (PoCL's threads and the candidate loop's
+     * threads would share its cores, and OpenBLAS's dgemm is the faster of the two there,
+     * see docs/benchmarks.md), the device otherwise (a GPU) */
     MCT_PRODUCTS_AUTO = 0,
-    MCT_PRODUCTS_DEVICE = 1, /* batched OpenCL kernels (kernels/candidates.cl)          */
-    MCT_PRODUCTS_HOST = 2    /* per candidate, OpenBLAS dgemm, in parallel (OpenMP)     */
+    MCT_PRODUCTS_DEVICE = 1, /* batched OpenCL kernels (kernels/candidates.cl, contract.cl) */
+    MCT_PRODUCTS_HOST = 2    /* OpenBLAS dgemm, per candidate, in parallel (MCT_NUM_THREADS) */
 } mct_products;
 
 typedef struct mct_recognizer_options {

@@ -37,9 +37,7 @@
 
 #include <cblas.h>
 #include <lapacke.h>
-#ifdef _OPENMP
-#include <omp.h>
-#endif
+#include <stdatomic.h>
 
 struct mct_recognizer {
     mct_context *ctx;
@@ -308,10 +306,17 @@ static mct_status project_queries(mct_recognizer *r, const double *queries, size
     cl_mem qb = NULL, pb = NULL;
     double *proj = malloc(nq * r3 * sizeof(double));
     MCT_CHECK(!proj, MCT_ERR_NOMEM, "mct_recognize: malloc for %zu queries failed", nq);
-    MCT_TRY(mct_buffer(ctx, nq * T * sizeof(double), queries, &qb));
-    MCT_TRY(mct_buffer(ctx, nq * r3 * sizeof(double), NULL, &pb));
-    MCT_TRY(mct_dev_contract_nt(ctx, qb, nq, 0, r->u3t, r3, 0, T, 1, 0, pb, r3));
-    MCT_TRY(mct_read(ctx, pb, nq * r3 * sizeof(double), proj));
+    if (r->o.products == MCT_PRODUCTS_HOST) {
+        /* host products: the whole query stays on the host, and PoCL's worker threads
+         * stay idle while the candidate loop's threads run */
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)nq, (int)r3, (int)T, 1.0,
+                    queries, (int)T, r->u3, (int)r3, 0.0, proj, (int)r3);
+    } else {
+        MCT_TRY(mct_buffer(ctx, nq * T * sizeof(double), queries, &qb));
+        MCT_TRY(mct_buffer(ctx, nq * r3 * sizeof(double), NULL, &pb));
+        MCT_TRY(mct_dev_contract_nt(ctx, qb, nq, 0, r->u3t, r3, 0, T, 1, 0, pb, r3));
+        MCT_TRY(mct_read(ctx, pb, nq * r3 * sizeof(double), proj));
+    }
     for (size_t q = 0; q < nq; q++) {
         const double *d = queries + q * T;
         double *c = cq + q * R;
@@ -448,6 +453,46 @@ static int svd_rank1(size_t n, const double *d, const double *z, double *sigma, 
  * recognizer takes the svd path instead (the same scores, O(K^3) per candidate). */
 #define MCT_UPDATE_BYTES ((size_t)1 << 30)
 
+/* update_setup's loop over cells: the SVD of C0 without its row k, for every k */
+typedef struct {
+    mct_recognizer *r;
+    size_t rows, ns;
+    atomic_size_t next;
+    atomic_int failed;
+} setup_job;
+
+static void setup_worker(void *arg, unsigned tid) {
+    (void)tid;
+    setup_job *j = arg;
+    mct_recognizer *r = j->r;
+    size_t K = r->k, r3 = r->r[2], rows = j->rows, ns = j->ns;
+    double *a = malloc((rows * r3 + r3 * r3 + r3 + ns) * sizeof(double));
+    if (!a) {
+        atomic_store(&j->failed, 1);
+        return;
+    }
+    double *vt = a + rows * r3, *sv = vt + r3 * r3, *superb = sv + r3;
+    for (;;) {
+        size_t k = atomic_fetch_add(&j->next, 1);
+        if (k >= K || atomic_load(&j->failed)) break;
+        for (size_t cell = 0, o = 0; cell < K; cell++)
+            if (cell != k) memcpy(a + (o++) * r3, r->c0 + cell * r3, r3 * sizeof(double));
+        lapack_int info =
+            LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)rows, (lapack_int)r3, a,
+                           (lapack_int)r3, sv, NULL, 1, vt, (lapack_int)r3, superb);
+        if (info != 0) {
+            atomic_store(&j->failed, 1);
+            break;
+        }
+        double *q = r->qk + k * r3 * r3, *l = r->lk + k * r3;
+        for (size_t c = 0; c < r3; c++) {
+            l[c] = c < ns ? sv[c] : 0.0;
+            for (size_t i = 0; i < r3; i++) q[i * r3 + c] = vt[c * r3 + i];
+        }
+    }
+    free(a);
+}
+
 static mct_status update_setup(mct_recognizer *r) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
@@ -473,43 +518,15 @@ static mct_status update_setup(mct_recognizer *r) {
     for (size_t j = 0; j < N; j++)
         for (size_t j2 = 0; j2 < N; j2++)
             for (size_t i = 0; i < M; i++) r->g2[j * N + j2] += r->gf[(i * N + j) * K + i * N + j2];
-    int failed = 0;
     size_t rows = K - 1, ns = rows < r3 ? rows : r3;
+    setup_job job = {r, rows, ns, 0, 0};
     if (rows == 0) {
         /* one cell: removing it leaves nothing, Q_k = I and lk = 0 */
         for (size_t i = 0; i < r3 * r3; i++) r->qk[i] = i % (r3 + 1) == 0;
     } else {
-#pragma omp parallel
-        {
-            double *a = malloc((rows * r3 + r3 * r3 + r3 + ns) * sizeof(double));
-            double *vt = a + rows * r3, *sv = vt + r3 * r3, *superb = sv + r3;
-#pragma omp for schedule(dynamic, 1)
-            for (long k = 0; k < (long)K; k++) {
-                if (!a || failed) {
-#pragma omp atomic write
-                    failed = 1;
-                    continue;
-                }
-                for (size_t cell = 0, o = 0; cell < K; cell++)
-                    if (cell != (size_t)k)
-                        memcpy(a + (o++) * r3, r->c0 + cell * r3, r3 * sizeof(double));
-                lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)rows,
-                                                 (lapack_int)r3, a, (lapack_int)r3, sv, NULL, 1,
-                                                 vt, (lapack_int)r3, superb);
-                if (info != 0) {
-#pragma omp atomic write
-                    failed = 1;
-                    continue;
-                }
-                double *q = r->qk + (size_t)k * r3 * r3, *l = r->lk + (size_t)k * r3;
-                for (size_t c = 0; c < r3; c++) {
-                    l[c] = c < ns ? sv[c] : 0.0;
-                    for (size_t i = 0; i < r3; i++) q[i * r3 + c] = vt[c * r3 + i];
-                }
-            }
-            free(a);
-        }
+        mct_parallel(mct_num_threads(K), setup_worker, &job);
     }
+    int failed = atomic_load(&job.failed);
     MCT_CHECK(failed, MCT_ERR_LAPACK,
               "mct_recognizer_create: LAPACKE_dgesvd of the database without one fibre failed");
     for (size_t k = 0; k < K; k++)
@@ -706,6 +723,103 @@ static double host_core(const mct_recognizer *r, const double *base, size_t k, c
     return compare_host(r, zn);
 }
 
+/* fast_batch's loop over the P problems (query q, cell k), four at a time */
+typedef struct {
+    mct_recognizer *r;
+    int upd;
+    size_t P;
+    const double *cq, *gq, *qq;
+    double *u1t, *u2t, *pt, *yk, *scores;
+    atomic_size_t next;
+    atomic_int failed;
+    double tfac[MCT_MAX_THREADS], tprod[MCT_MAX_THREADS];
+} batch_job;
+
+static void batch_worker(void *arg, unsigned tid) {
+    batch_job *j = arg;
+    const mct_recognizer *r = j->r;
+    size_t M = r->m, N = r->n, K = r->k;
+    size_t r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
+    int upd = j->upd, host = r->o.products == MCT_PRODUCTS_HOST, ok;
+    scratch w = {0};
+    uscratch u = {0};
+    size_t fsz = r1 * M + r2 * N + r3 * R + R;
+    size_t hsz = K * R + r1 * N * R + r1 * r2 * R + r1 * r2 * r3 + fsz;
+    double *hw = host ? malloc(hsz * sizeof(double)) : NULL;
+    double *hf = hw ? hw + (hsz - fsz) : NULL;
+    if (upd) {
+        u.b = malloc((4 * R + R * R + M * M + N * N + M + N) * sizeof(double));
+        u.work = malloc(mct_rank1_svd_work(R) * sizeof(double));
+        u.iwork = malloc(3 * R * sizeof(size_t));
+        ok = u.b && u.work && u.iwork;
+        if (ok) {
+            u.dg = u.b + R;
+            u.lam = u.dg + R;
+            u.q2 = u.lam + R;
+            u.gm = u.q2 + R * R;
+            u.wv = u.gm + (M * M > N * N ? M * M : N * N);
+        }
+    } else {
+        size_t ysz = K * R, usz = K * R + M * M + N * N;
+        w.y = malloc(ysz * sizeof(double));
+        w.y2 = malloc(ysz * sizeof(double));
+        w.u = malloc(usz * sizeof(double));
+        w.s = malloc((K + M + N + R) * sizeof(double));
+        w.vt = malloc(R * R * sizeof(double));
+        w.big = malloc(usz * sizeof(double));
+        ok = w.y && w.y2 && w.u && w.s && w.vt && w.big;
+    }
+    if (host && !hw) ok = 0;
+    if (!ok) atomic_store(&j->failed, 2);
+    double tf = 0, tp = 0;
+    while (ok) {
+        size_t p0 = atomic_fetch_add(&j->next, 4);
+        if (p0 >= j->P || atomic_load(&j->failed)) break;
+        size_t p1 = p0 + 4 < j->P ? p0 + 4 : j->P;
+        for (size_t p = p0; p < p1; p++) {
+            size_t q = p / K, k = p % K, o = host ? 0 : p;
+            double *f1 = host ? hf : j->u1t + o * r1 * M;
+            double *f2 = host ? hf + r1 * M : j->u2t + o * r2 * N;
+            double *f3 = host ? hf + r1 * M + r2 * N : j->pt + o * r3 * R;
+            double *fy = host ? f3 + r3 * R : j->yk + o * R;
+            int bad;
+            double ta = wall();
+            if (upd) {
+                bad = candidate_update(r, j->cq + q * R, j->gq + q * K, j->qq[q], k, f1, f2, f3,
+                                       fy, &u);
+            } else {
+                bad = candidate_factors(r, j->cq + q * R, k, f1, f2, f3, &w) != MCT_OK;
+                memcpy(fy, j->cq + q * R, R * sizeof(double));
+            }
+            double tb = wall();
+            tf += tb - ta;
+            if (bad) {
+                atomic_store(&j->failed, 1);
+                break;
+            }
+            if (host) {
+                const double *base = upd ? r->pk + k * K * r3 : r->c0;
+                j->scores[p] = host_core(r, base, k, fy, f1, f2, f3, hw, hw + K * R,
+                                         hw + K * R + r1 * N * R,
+                                         hw + K * R + r1 * N * R + r1 * r2 * R);
+                tp += wall() - tb;
+            }
+        }
+    }
+    j->tfac[tid] = tf;
+    j->tprod[tid] = tp;
+    free(hw);
+    free(u.b);
+    free(u.work);
+    free(u.iwork);
+    free(w.y);
+    free(w.y2);
+    free(w.u);
+    free(w.s);
+    free(w.vt);
+    free(w.big);
+}
+
 static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq, double *scores) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
@@ -727,89 +841,18 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
     MCT_TRY(project_queries(r, queries, nq, cq, gq, qq));
     double t1 = wall();
     r->timing[0] += t1 - t0;
-    /* every candidate's factors, in parallel over candidates */
+    /* every candidate's factors (and, with host products, its core and score), in
+     * parallel over candidates */
+    batch_job job = {r, upd, P, cq, gq, qq, u1t, u2t, pt, yk, scores, 0, 0, {0}, {0}};
+    mct_parallel(mct_num_threads((P + 3) / 4), batch_worker, &job);
+    int failed = atomic_load(&job.failed);
+    MCT_CHECK(failed == 2, MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
+    MCT_CHECK(failed == 1, MCT_ERR_LAPACK,
+              "mct_recognize: a candidate's eigen/singular value decomposition failed");
     double tfac = 0, tprod = 0; /* thread-seconds in the factors and in the host products */
-    {
-        int failed = 0;
-#pragma omp parallel reduction(+ : tfac, tprod)
-        {
-            scratch w = {0};
-            uscratch u = {0};
-            int ok, host = r->o.products == MCT_PRODUCTS_HOST;
-            size_t hsz = K * R + r1 * N * R + r1 * r2 * R + r1 * r2 * r3 +
-                         (r1 * M + r2 * N + r3 * R + R);
-            double *hw = host ? malloc(hsz * sizeof(double)) : NULL;
-            double *hf = hw ? hw + (hsz - (r1 * M + r2 * N + r3 * R + R)) : NULL;
-            if (upd) {
-                u.b = malloc((4 * R + R * R + M * M + N * N + M + N) * sizeof(double));
-                u.work = malloc(mct_rank1_svd_work(R) * sizeof(double));
-                u.iwork = malloc(3 * R * sizeof(size_t));
-                ok = u.b && u.work && u.iwork;
-                if (ok) {
-                    u.dg = u.b + R;
-                    u.lam = u.dg + R;
-                    u.q2 = u.lam + R;
-                    u.gm = u.q2 + R * R;
-                    u.wv = u.gm + (M * M > N * N ? M * M : N * N);
-                }
-            } else {
-                size_t ysz = K * R, usz = K * R + M * M + N * N;
-                w.y = malloc(ysz * sizeof(double));
-                w.y2 = malloc(ysz * sizeof(double));
-                w.u = malloc(usz * sizeof(double));
-                w.s = malloc((K + M + N + R) * sizeof(double));
-                w.vt = malloc(R * R * sizeof(double));
-                w.big = malloc(usz * sizeof(double));
-                ok = w.y && w.y2 && w.u && w.s && w.vt && w.big;
-            }
-#pragma omp for schedule(dynamic, 4)
-            for (long p = 0; p < (long)P; p++) {
-                if (!ok || failed) continue;
-                size_t q = (size_t)p / K, k = (size_t)p % K, o = host ? 0 : (size_t)p;
-                double *f1 = host ? hf : u1t + o * r1 * M, *f2 = host ? hf + r1 * M : u2t + o * r2 * N;
-                double *f3 = host ? hf + r1 * M + r2 * N : pt + o * r3 * R;
-                double *fy = host ? f3 + r3 * R : yk + o * R;
-                int bad;
-                double ta = wall();
-                if (upd) {
-                    bad = candidate_update(r, cq + q * R, gq + q * K, qq[q], k, f1, f2, f3, fy, &u);
-                } else {
-                    bad = candidate_factors(r, cq + q * R, k, f1, f2, f3, &w) != MCT_OK;
-                    memcpy(fy, cq + q * R, R * sizeof(double));
-                }
-                double tb = wall();
-                tfac += tb - ta;
-                if (!bad && host) {
-                    const double *base = upd ? r->pk + k * K * r3 : r->c0;
-                    scores[p] = host_core(r, base, k, fy, f1, f2, f3, hw, hw + K * R,
-                                          hw + K * R + r1 * N * R,
-                                          hw + K * R + r1 * N * R + r1 * r2 * R);
-                    tprod += wall() - tb;
-                }
-                if (bad) {
-#pragma omp atomic write
-                    failed = 1;
-                }
-            }
-            if (host && !hw) ok = 0;
-            if (!ok) {
-#pragma omp atomic write
-                failed = 2;
-            }
-            free(hw);
-            free(u.b);
-            free(u.work);
-            free(u.iwork);
-            free(w.y);
-            free(w.y2);
-            free(w.u);
-            free(w.s);
-            free(w.vt);
-            free(w.big);
-        }
-        MCT_CHECK(failed == 2, MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
-        MCT_CHECK(failed == 1, MCT_ERR_LAPACK,
-                  "mct_recognize: a candidate's eigen/singular value decomposition failed");
+    for (unsigned t = 0; t < MCT_MAX_THREADS; t++) {
+        tfac += job.tfac[t];
+        tprod += job.tprod[t];
     }
     {
         double el = wall() - t1, sum = tfac + tprod;

@@ -1,0 +1,63 @@
+/* parallel.c - a blocking parallel loop for the recognizer's per-candidate work.
+ *
+ * Why not OpenMP: libgomp's workers spin at barriers and between parallel regions
+ * (OMP_WAIT_POLICY is read once, from the environment, when libgomp loads, so a
+ * library cannot choose). On a machine whose cores are shared with other
+ * processes, a spinning worker keeps the master thread off a core: one query at
+ * M=10, N=3 took 5 to 8 ms with 2 OpenMP threads against 1.3 ms with one (machine
+ * A, docs/benchmarks.md). Threads here are created per loop (tens of microseconds,
+ * small against a loop of candidates) and leave when the work runs out, so nothing
+ * spins, and indices are handed out one chunk at a time from an atomic counter
+ * (dynamic scheduling). MCT_NUM_THREADS caps the thread count; the default is the
+ * number of online CPUs.
+ */
+#define _POSIX_C_SOURCE 200809L /* sysconf */
+#include "internal.h"
+
+#include <pthread.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+unsigned mct_num_threads(size_t items) {
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    const char *env = getenv("MCT_NUM_THREADS");
+    if (env && *env) {
+        long e = strtol(env, NULL, 10);
+        if (e >= 1) n = e;
+    }
+    if (n < 1) n = 1;
+    if (n > MCT_MAX_THREADS) n = MCT_MAX_THREADS;
+    if ((size_t)n > items) n = items ? (long)items : 1;
+    return (unsigned)n;
+}
+
+typedef struct {
+    void (*fn)(void *, unsigned);
+    void *arg;
+    unsigned tid;
+} start_arg;
+
+static void *start(void *p) {
+    start_arg *s = p;
+    s->fn(s->arg, s->tid);
+    return NULL;
+}
+
+void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *arg) {
+    if (nthreads > MCT_MAX_THREADS) nthreads = MCT_MAX_THREADS;
+    pthread_t th[MCT_MAX_THREADS];
+    start_arg sa[MCT_MAX_THREADS];
+    int made[MCT_MAX_THREADS] = {0};
+    for (unsigned t = 1; t < nthreads; t++) {
+        sa[t].fn = fn;
+        sa[t].arg = arg;
+        sa[t].tid = t;
+        made[t] = pthread_create(&th[t], NULL, start, &sa[t]) == 0;
+    }
+    fn(arg, 0);
+    /* a thread that could not be created: its id runs here (the counter shares the work) */
+    for (unsigned t = 1; t < nthreads; t++)
+        if (!made[t]) fn(arg, t);
+    for (unsigned t = 1; t < nthreads; t++)
+        if (made[t]) pthread_join(th[t], NULL);
+}
