@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import tempfile
 import time
@@ -57,6 +58,30 @@ def _confusion_text(confusion: np.ndarray, labels) -> str:
     return "\n".join(rows)
 
 
+def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k / n (95% for z = 1.96).
+
+    Unlike the normal approximation it stays inside [0, 1] and keeps its coverage near
+    0% and 100% accuracy, where recognizers on small corpora often are."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    den = 1 + z * z / n
+    mid = (p + z * z / (2 * n)) / den
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, mid - half), min(1.0, mid + half)
+
+
+def _interval(res) -> tuple[float, float]:
+    n = len(res.predictions)
+    return wilson_interval(round(res.accuracy * n), n)
+
+
+def _recall(confusion: np.ndarray) -> np.ndarray:
+    rows = confusion.sum(axis=1)
+    return np.divide(np.diag(confusion), rows, out=np.zeros(len(rows)), where=rows > 0)
+
+
 def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_name="confusion.png"):
     from . import leave_one_subject_out
     from .render import plot_confusion
@@ -76,19 +101,21 @@ def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_na
     )
     seconds = time.perf_counter() - t0
     n = len(res.predictions)
-    z = 1.96
     p = res.accuracy
-    half = z * np.sqrt(p * (1 - p) / n) if n else 0.0
+    lo, hi = wilson_interval(round(p * n), n)
     print(
         f"{title}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, T = {corpus.shape[2]}, "
         f"method {method}"
     )
     print(
         f"leave-one-subject-out accuracy {100 * p:.1f}% ({round(p * n)}/{n} queries; "
-        f"95% CI +-{100 * half:.1f}), chance {100 / len(res.classes):.1f}%, {seconds:.2f} s"
+        f"95% CI {100 * lo:.1f}-{100 * hi:.1f}, Wilson), chance {100 / len(res.classes):.1f}%, "
+        f"{seconds:.2f} s"
     )
     print("confusion (rows: true action, columns: recognized action):")
     print(_confusion_text(np.asarray(res.confusion), list(res.classes)))
+    recall = _recall(np.asarray(res.confusion))
+    print("recall: " + ", ".join(f"{c} {100 * r:.0f}%" for c, r in zip(res.classes, recall)))
     out.mkdir(parents=True, exist_ok=True)
     png = out / png_name
     plot_confusion(np.asarray(res.confusion), list(res.classes), png, title=f"{title} ({method})")
@@ -138,15 +165,51 @@ def cmd_evaluate(args) -> int:
                 corpus, args, Path(args.out), args.corpus, method, f"confusion_{method}.png"
             )
             seconds = time.perf_counter() - t0
-            n = len(res.predictions)
-            half = 1.96 * np.sqrt(res.accuracy * (1 - res.accuracy) / n) if n else 0.0
-            rows.append((method, res.accuracy, half, n, seconds))
+            rows.append((method, res, seconds))
             print()
-        print(f"{args.corpus}: leave-one-subject-out, chance {100 / corpus.shape[1]:.1f}%")
-        print(f"{'method':<24}{'accuracy':>10}{'95% CI':>10}{'queries':>9}{'seconds':>9}")
-        for method, acc, half, n, sec in rows:
-            print(f"{method:<24}{100 * acc:>9.1f}%{100 * half:>9.1f}%{n:>9d}{sec:>9.2f}")
+        chance = 100 / corpus.shape[1]
+        print(f"{args.corpus}: leave-one-subject-out, chance {chance:.1f}%")
+        print(f"{'method':<24}{'accuracy':>10}{'95% CI':>14}{'queries':>9}{'seconds':>9}")
+        for method, res, sec in rows:
+            lo, hi = _interval(res)
+            print(
+                f"{method:<24}{100 * res.accuracy:>9.1f}%{100 * lo:>7.1f}-{100 * hi:<5.1f}"
+                f"{len(res.predictions):>9d}{sec:>9.2f}"
+            )
+        if args.markdown:
+            _write_markdown(Path(args.markdown), args, corpus, rows, chance)
+            print(f"wrote {args.markdown}")
     return 0
+
+
+def _write_markdown(path: Path, args, corpus, rows, chance: float) -> None:
+    """The summary of `evaluate --method all` as a Markdown section (docs/results.md)."""
+    classes = list(rows[0][1].classes)
+    cmd = "mocaptensor " + " ".join(shlex.quote(a) for a in args.argv)
+    lines = [
+        f"### {args.corpus}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, "
+        f"T = {corpus.shape[2]}, {len(rows[0][1].predictions)} queries, chance {chance:.1f}%",
+        "",
+    ]
+    lines += [f"`{cmd}`", ""]
+    lines += [
+        "| method | accuracy | 95% CI (Wilson) | seconds | confusion |",
+        "|---|---|---|---|---|",
+    ]
+    for method, res, sec in rows:
+        lo, hi = _interval(res)
+        lines.append(
+            f"| {method} | {100 * res.accuracy:.1f}% | {100 * lo:.1f}-{100 * hi:.1f}% | "
+            f"{sec:.1f} | confusion_{method}.png |"
+        )
+    lines += ["", "Per-class recall (%):", "", "| method | " + " | ".join(map(str, classes)) + " |"]
+    lines.append("|---|" + "---|" * len(classes))
+    for method, res, _ in rows:
+        rec = _recall(np.asarray(res.confusion))
+        lines.append(f"| {method} | " + " | ".join(f"{100 * r:.0f}" for r in rec) + " |")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", encoding="utf-8") as fh:
+        fh.write("\n".join(lines) + "\n\n")
 
 
 def cmd_recognize(args) -> int:
@@ -261,6 +324,9 @@ def main(argv=None) -> int:
         help="recognizer (all: every one, with a summary table)",
     )
     e.add_argument("--out", default="evaluate-output")
+    e.add_argument(
+        "--markdown", help="with --method all: append the summary as a Markdown table to this file"
+    )
     e.set_defaults(func=cmd_evaluate)
     r = sub.add_parser("recognize", help="recognize motion files against a corpus")
     r.add_argument("files", nargs="+")
@@ -285,7 +351,9 @@ def main(argv=None) -> int:
     y.set_defaults(func=cmd_synthesize)
     i = sub.add_parser("info", help="OpenCL platforms and devices")
     i.set_defaults(func=cmd_info)
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = p.parse_args(argv)
+    args.argv = argv
     try:
         return args.func(args)
     except _user_errors() as e:

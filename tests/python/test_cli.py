@@ -282,3 +282,26 @@ def test_python_m_without_a_usable_device(corpus_dir, tmp_path):
                   "--out", "out", "--quiet", cwd=tmp_path, MCT_DEVICE="no-such-device")  # fmt: skip
     assert p.returncode == 1
     assert re.fullmatch(r"mocaptensor: .*no OpenCL device matches.*no-such-device.*\n", p.stderr)
+
+
+def test_wilson_interval_known_values():
+    from mocaptensor.cli import wilson_interval
+
+    lo, hi = wilson_interval(5, 10)
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    lo, hi = wilson_interval(0, 10)  # stays inside [0, 1], unlike p +- z sqrt(p(1-p)/n)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
+    assert wilson_interval(10, 10)[1] == 1.0 and wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_evaluate_all_writes_markdown_with_command_recall_and_interval(tmp_path, capsys):
+    md = tmp_path / "r.md"
+    argv = ["evaluate", "demo", "--people", "4", "--frames", "16", "--method", "all", "--quiet",
+            "--out", str(tmp_path / "out"), "--markdown", str(md)]  # fmt: skip
+    assert main(argv) == 0
+    text = md.read_text()
+    assert "`mocaptensor evaluate demo --people 4" in text
+    assert "| method | accuracy | 95% CI (Wilson) |" in text and "Per-class recall" in text
+    assert text.count("| paper |") == 2 and text.count("| pca |") == 2
+    out = capsys.readouterr().out
+    assert "recall: happy" in out and "Wilson" in out
