@@ -186,11 +186,11 @@ def _write_markdown(path: Path, args, corpus, rows, chance: float) -> None:
     """The summary of `evaluate --method all` as a Markdown section (docs/results.md)."""
     classes = list(rows[0][1].classes)
     cmd = "mocaptensor " + " ".join(shlex.quote(a) for a in args.argv)
-    lines = [
+    head = (
         f"### {args.corpus}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, "
-        f"T = {corpus.shape[2]}, {len(rows[0][1].predictions)} queries, chance {chance:.1f}%",
-        "",
-    ]
+        f"T = {corpus.shape[2]}, {len(rows[0][1].predictions)} queries, chance {chance:.1f}%"
+    )
+    lines = [head, ""]
     lines += [f"`{cmd}`", ""]
     lines += [
         "| method | accuracy | 95% CI (Wilson) | seconds | confusion |",
