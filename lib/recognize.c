@@ -695,31 +695,34 @@ cleanup:;
     return st;
 }
 
-/* The host's version of device_cores for one problem: the same products in the
- * same association, by OpenBLAS (y: K x R, t1: r1 x N x R, t2: r1 x r2 x R and
- * zn: L of scratch), then the comparison. */
+/* The host's version of device_cores for one problem, by OpenBLAS, without forming
+ * Y: T1 = U1t x (the K x r3 base as M x N r3), then cell k's row and the R-th
+ * coordinate (zero except in row k) as corrections; T2 = T1 x2 U2t; Z = T2 Pt^T.
+ * Scratch: t1 (r1 N r3 + r1 N), t2 (r1 r2 r3 + r1 r2), zn (L). Then the comparison. */
 static double host_core(const mct_recognizer *r, const double *base, size_t k, const double *yk,
-                        const double *u1t, const double *u2t, const double *pt, double *y,
-                        double *t1, double *t2, double *zn) {
-    size_t M = r->m, N = r->n, K = r->k, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
-    for (size_t cell = 0; cell < K; cell++) {
-        if (cell == k) {
-            memcpy(y + cell * R, yk, R * sizeof(double));
-        } else {
-            memcpy(y + cell * R, base + cell * r3, r3 * sizeof(double));
-            y[cell * R + r3] = 0.0;
-        }
+                        const double *u1t, const double *u2t, const double *pt, double *t1,
+                        double *t2, double *zn) {
+    size_t M = r->m, N = r->n, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
+    size_t ik = k / N, jk = k % N;
+    double *t1x = t1 + r1 * N * r3, *t2x = t2 + r1 * r2 * r3;
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r1, (int)(N * r3), (int)M, 1.0,
+                u1t, (int)M, base, (int)(N * r3), 0.0, t1, (int)(N * r3));
+    const double *bk = base + k * r3;
+    for (size_t a = 0; a < r1; a++) {
+        double u = u1t[a * M + ik];
+        double *row = t1 + (a * N + jk) * r3;
+        for (size_t c = 0; c < r3; c++) row[c] += u * (yk[c] - bk[c]);
+        t1x[a] = u * yk[r3]; /* T1[a, jk, r3]; zero for every other j */
     }
-    /* T1 (r1 x N R) = U1t (r1 x M) Y (M x N R) */
-    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r1, (int)(N * R), (int)M, 1.0,
-                u1t, (int)M, y, (int)(N * R), 0.0, t1, (int)(N * R));
-    /* T2[a] (r2 x R) = U2t (r2 x N) T1[a] (N x R) */
-    for (size_t a = 0; a < r1; a++)
-        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r2, (int)R, (int)N, 1.0, u2t,
-                    (int)N, t1 + a * N * R, (int)R, 0.0, t2 + a * r2 * R, (int)R);
-    /* Z (r1 r2 x r3) = T2 (r1 r2 x R) Pt^T */
-    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)(r1 * r2), (int)r3, (int)R, 1.0, t2,
-                (int)R, pt, (int)R, 0.0, zn, (int)r3);
+    for (size_t a = 0; a < r1; a++) {
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r2, (int)r3, (int)N, 1.0, u2t,
+                    (int)N, t1 + a * N * r3, (int)r3, 0.0, t2 + a * r2 * r3, (int)r3);
+        for (size_t b = 0; b < r2; b++) t2x[a * r2 + b] = u2t[b * N + jk] * t1x[a];
+    }
+    /* Z (r1 r2 x r3) = T2 Pt[:, :r3]^T + t2x Pt[:, r3]^T */
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)(r1 * r2), (int)r3, (int)r3, 1.0, t2,
+                (int)r3, pt, (int)R, 0.0, zn, (int)r3);
+    cblas_dger(CblasRowMajor, (int)(r1 * r2), (int)r3, 1.0, t2x, 1, pt + r3, (int)R, zn, (int)r3);
     return compare_host(r, zn);
 }
 
@@ -799,9 +802,8 @@ static void batch_worker(void *arg, unsigned tid) {
             }
             if (host) {
                 const double *base = upd ? r->pk + k * K * r3 : r->c0;
-                j->scores[p] = host_core(r, base, k, fy, f1, f2, f3, hw, hw + K * R,
-                                         hw + K * R + r1 * N * R,
-                                         hw + K * R + r1 * N * R + r1 * r2 * R);
+                double *t1 = hw, *t2 = t1 + r1 * N * R, *zn = t2 + r1 * r2 * R;
+                j->scores[p] = host_core(r, base, k, fy, f1, f2, f3, t1, t2, zn);
                 tp += wall() - tb;
             }
         }
