@@ -449,8 +449,9 @@ static int svd_rank1(size_t n, const double *d, const double *z, double *sigma, 
  * cancels, and loses the small singular values' digits (about eps (s_1/s_c)^2
  * relative) that motion data, with its dominant mean motion, relies on. The
  * fibres in the basis Q_k, C0 Q_k, are what the device multiplies for every
- * candidate of cell k. Memory: K r3 (r3 + K) doubles; past MCT_UPDATE_BYTES the
- * recognizer takes the svd path instead (the same scores, O(K^3) per candidate). */
+ * candidate of cell k. Memory: K r3 (r3 + K) doubles; past MCT_UPDATE_BYTES (or the
+ * environment's MCT_FAST_MAX_BYTES) the recognizer takes the svd path instead (the same
+ * scores, O(K^3) per candidate). */
 #define MCT_UPDATE_BYTES ((size_t)1 << 30)
 
 /* update_setup's loop over cells: the SVD of C0 without its row k, for every k */
@@ -498,7 +499,10 @@ static mct_status update_setup(mct_recognizer *r) {
     mct_status st = MCT_OK;
     size_t M = r->m, N = r->n, K = r->k, r3 = r->r[2];
     double *pk = NULL;
-    if ((double)K * (double)r3 * (double)(r3 + K) * sizeof(double) > (double)MCT_UPDATE_BYTES) {
+    double cap = (double)MCT_UPDATE_BYTES;
+    const char *env = getenv("MCT_FAST_MAX_BYTES"); /* a larger budget, for big benchmarks */
+    if (env && *env && strtod(env, NULL) > 0) cap = strtod(env, NULL);
+    if ((double)K * (double)r3 * (double)(r3 + K) * sizeof(double) > cap) {
         r->o.path = MCT_PATH_SVD;
         return MCT_OK;
     }
