@@ -17,6 +17,7 @@ recognizer is rebuilt on first use after unpickling).
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -51,6 +52,7 @@ _PARAMS = (
     "ridge",
     "pca_rank",
     "pca_energy",
+    "normalizer",
 )
 
 
@@ -172,6 +174,11 @@ class MotionRecognizer:
         ``"pca"``: components kept; None chooses them by ``pca_energy``.
     pca_energy : float, optional
         ``"pca"``: fraction of the centred takes' energy kept, in (0, 1].
+    normalizer : transformer, optional
+        An unfitted object with ``fit(X)`` and ``transform(X)`` (for example
+        :class:`mocaptensor.features.FeatureNormalizer`, a per-channel z-score):
+        a copy is fitted on the training motions in :meth:`fit` (``normalizer_``)
+        and applied to them and to every query. ``None`` (default): raw features.
 
     Attributes
     ----------
@@ -208,6 +215,7 @@ class MotionRecognizer:
         ridge: float = 1e-6,
         pca_rank: int | None = None,
         pca_energy: float = 0.99,
+        normalizer=None,
     ):
         self.criterion = criterion
         self.path = path
@@ -219,6 +227,7 @@ class MotionRecognizer:
         self.ridge = ridge
         self.pca_rank = pca_rank
         self.pca_energy = pca_energy
+        self.normalizer = normalizer
 
     # -- scikit-learn protocol -------------------------------------------------
 
@@ -294,6 +303,11 @@ class MotionRecognizer:
                 f"motions has {X.shape[0]} rows (shape {X.shape}) but subjects has "
                 f"{len(subjects)} entries and labels {len(labels)}"
             )
+        self.__dict__.pop("normalizer_", None)
+        if self.normalizer is not None:
+            # statistics of these training motions only; queries get the same transform
+            self.normalizer_ = copy.deepcopy(self.normalizer).fit(X)
+            X = np.ascontiguousarray(self.normalizer_.transform(X), dtype=np.float64)
         subj = _unique_sorted(subjects)
         cls = _unique_sorted(labels)
         si = {s: k for k, s in enumerate(subj)}
@@ -396,6 +410,9 @@ class MotionRecognizer:
             q = q[None, :]
         if q.ndim != 2 or q.shape[1] != T or q.shape[0] == 0:
             raise ValueError(f"X: expected shape (Q, {T}) or ({T},), got {np.shape(X)}")
+        norm = self.__dict__.get("normalizer_")
+        if norm is not None:
+            q = np.ascontiguousarray(norm.transform(np.asarray(q, dtype=np.float64)))
         return q
 
     def decision_scores(self, X) -> np.ndarray:
@@ -597,6 +614,7 @@ def leave_one_subject_out(
     ridge: float = 1e-6,
     pca_rank: int | None = None,
     pca_energy: float = 0.99,
+    normalizer=None,
 ) -> LOSOResult:
     """Leave-one-subject-out validation of action recognition.
 
@@ -612,8 +630,9 @@ def leave_one_subject_out(
         Time-normalized feature vectors, one per take.
     subjects, labels : sequence of hashable, length n_samples
         Who performed each take, and which action.
-    criterion, path, floor, rank_tol, takes, method, ranks, ridge, pca_rank, pca_energy
-        As in :class:`MotionRecognizer`.
+    criterion, path, floor, rank_tol, takes, method, ranks, ridge, pca_rank, pca_energy, normalizer
+        As in :class:`MotionRecognizer`; a normalizer is fitted on each fold's training
+        subjects only.
     every_take : bool, optional
         Query with every take of ``p`` (default), or with one vector per
         (p, action) cell: the mean of its takes (``takes="mean"``) or its first
@@ -669,6 +688,7 @@ def leave_one_subject_out(
             ridge=ridge,
             pca_rank=pca_rank,
             pca_energy=pca_energy,
+            normalizer=normalizer,
         )
         model.fit(X[train], [subjects[k] for k in train], [labels[k] for k in train])
         if every_take:

@@ -317,3 +317,43 @@ def test_relative_criterion_conditioning_bounds_disagreement_with_an_independent
     for p in ("svd", "literal"):
         err = np.max(np.abs(e["fast"] - e[p]) / e[p])
         assert err <= 1e-3 * bound, f"fast vs {p} {err:.2e}"
+
+
+class _Scale:
+    """A minimal normalizer: per-column z-score (records what it was fitted on)."""
+
+    def fit(self, X):
+        self.n_fit = len(X)
+        self.mean_, self.std_ = X.mean(axis=0), X.std(axis=0) + 1e-12
+        return self
+
+    def transform(self, X):
+        return (X - self.mean_) / self.std_
+
+
+def test_normalizer_is_fitted_on_the_training_motions_only():
+    rng = np.random.default_rng(40)
+    M, N, T = 4, 3, 12
+    D = _clustered_database(rng, M, N, T, 0.2) * rng.uniform(1, 50, T)  # badly scaled columns
+    X = D.reshape(M * N, T)
+    S = np.repeat(np.arange(M), N)
+    L = np.tile(np.arange(N), M)
+    norm = _Scale()
+    model = mct.MotionRecognizer(method="nearest", normalizer=norm).fit(X, S, L)
+    assert not hasattr(norm, "mean_")  # the given object is a template, left unfitted
+    np.testing.assert_allclose(model.normalizer_.mean_, X.mean(axis=0))
+    # predictions equal those of a model fitted on the transformed motions by hand
+    Z = model.normalizer_.transform(X)
+    plain = mct.MotionRecognizer(method="nearest").fit(Z, S, L)
+    q = X[:5] + 0.01
+    np.testing.assert_array_equal(model.predict(q), plain.predict(model.normalizer_.transform(q)))
+    # in leave-one-subject-out, each fold's normalizer sees the other subjects only
+    seen = []
+
+    class Spy(_Scale):
+        def fit(self, X):
+            seen.append(len(X))
+            return super().fit(X)
+
+    mct.leave_one_subject_out(X, S, L, method="nearest", normalizer=Spy())
+    assert seen == [(M - 1) * N] * M
