@@ -6,10 +6,15 @@ import numpy as np
 import pytest
 
 from mocaptensor.features import (
+    VELOCITY_WEIGHT,
+    FeatureNormalizer,
     FeatureSpec,
+    dtw_path,
+    dtw_warp,
     feature_channels,
     feature_matrix,
     feature_names,
+    feature_rows,
     features,
     heading_angles,
 )
@@ -176,6 +181,173 @@ def test_spec_validation():
     with pytest.raises(ValueError, match="heading"):
         FeatureSpec(heading="north")
     with pytest.raises(ValueError, match="representation"):
-        FeatureSpec(representation="quaternion")
+        FeatureSpec(representation="matrix")
     with pytest.raises(ValueError, match="phase_channel"):
         FeatureSpec(phase="harmonic")
+    with pytest.raises(ValueError, match="summary"):
+        FeatureSpec(summary="median")
+    with pytest.raises(ValueError, match="dtw_band"):
+        FeatureSpec(dtw_band=-0.1)
+
+
+def quat_to_matrix(q):
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)  # fmt: skip
+
+
+def test_quaternion_rebuilds_rotations_and_keeps_sign_continuity(walk):
+    f = walk.frames.copy()
+    c = [walk.channel_index(f"Spine.{a}rotation") for a in "ZXY"]
+    theta = np.linspace(0.0, 2.5 * np.pi, walk.n_frames)  # more than a full turn: w changes sign
+    axis = np.array([0.3, 0.9, -0.3]) / np.linalg.norm([0.3, 0.9, -0.3])
+    k = np.zeros((3, 3))
+    k[0, 1], k[0, 2], k[1, 2] = -axis[2], axis[1], -axis[0]
+    k -= k.T
+    r = np.eye(3) + np.sin(theta)[:, None, None] * k + (1 - np.cos(theta))[:, None, None] * k @ k
+    f[:, c] = np.degrees(matrix_to_euler(r, "ZXY"))
+    motion = walk.with_frames(f)
+    spec = FeatureSpec(heading=None, representation="quaternion", n_frames=walk.n_frames)
+    names = feature_channels(motion, spec)
+    assert len(names) == 4 * 14 and names[:4] == [f"Hips.quat_{a}" for a in "wxyz"]
+    q = feature_matrix(motion, spec)[:, names.index("Spine.quat_w") :][:, :4]
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(quat_to_matrix(q), r, atol=1e-12)
+    step = np.abs(np.diff(q, axis=0)).max()
+    assert step < 2 * (theta[1] - theta[0])  # no jump from q to -q
+    assert q[:, 0].mean() >= 0 and q[:, 0].min() < -0.5  # the global sign: mean w >= 0
+    # A one-channel joint gets a quaternion too.
+    one = FeatureSpec(heading=None, representation="quaternion", include=("Spine.Xrotation",))
+    assert feature_channels(motion, one) == ["Spine.Xrotation"]  # not all channels: stays angle
+
+
+def scaled(motion, factor):
+    """The same take on a skeleton `factor` times larger."""
+    sk = motion.skeleton
+    joints = [dataclasses.replace(j, offset=np.asarray(j.offset) * factor) for j in sk.joints]
+    f = motion.frames.copy()
+    f[:, 0:3] *= factor
+    return dataclasses.replace(motion, skeleton=dataclasses.replace(sk, joints=joints), frames=f)
+
+
+def test_positions_are_relative_turned_and_size_free(walk):
+    spec = FeatureSpec(representation="positions", heading=None, n_frames=walk.n_frames)
+    names = feature_channels(walk, spec)
+    assert names[:3] == ["Spine.pos_x", "Spine.pos_y", "Spine.pos_z"] and len(names) == 13 * 3
+    m = feature_matrix(walk, spec).reshape(walk.n_frames, 13, 3)
+    pos = walk.positions()
+    sk = walk.skeleton
+    size = sum(np.linalg.norm(pos[0, i] - pos[0, j.parent]) for i, j in enumerate(sk.joints)
+               if j.parent >= 0)  # fmt: skip
+    np.testing.assert_allclose(m, (pos[:, 1:] - pos[:, :1]) / size, atol=1e-12)
+    for heading in ("mean", "per_frame"):
+        spec = FeatureSpec(representation="positions", heading=heading)
+        base = features(walk, spec)
+        np.testing.assert_allclose(features(yaw_rotated(walk, 1.1), spec), base, atol=1e-9)
+        np.testing.assert_allclose(features(scaled(walk, 2.5), spec), base, atol=1e-12)
+    with pytest.raises(ValueError, match="no joint position"):
+        features(walk, FeatureSpec(representation="positions", include=("Hips",)))
+
+
+def test_summary_rows(walk):
+    spec = FeatureSpec(representation="rotvec", n_frames=40)
+    traj = feature_matrix(walk, spec)
+    stats = feature_matrix(walk, dataclasses.replace(spec, summary="stats"))
+    np.testing.assert_allclose(stats, [traj.mean(0), traj.std(0)], atol=1e-12)
+    full = dataclasses.replace(spec, summary="stats+velocity")
+    got = feature_matrix(walk, full)
+    v = np.diff(traj, axis=0) / (walk.duration / 39)
+    np.testing.assert_allclose(got[2], VELOCITY_WEIGHT * np.sqrt(np.mean(v**2, 0)), atol=1e-12)
+    assert feature_rows(full) == 3 and feature_rows(spec) == 40
+    names = feature_names(walk, full)
+    assert len(names) == got.size and names[0] == "Hips.rotvec_x@mean"
+    assert names[-1].endswith("@rms_velocity")
+    # Twice as fast: same posture rows, twice the velocity row.
+    fast = walk.with_frames(walk.frames, frame_rate=2 * walk.frame_rate)
+    np.testing.assert_allclose(feature_matrix(fast, full)[:2], got[:2], atol=1e-12)
+    np.testing.assert_allclose(feature_matrix(fast, full)[2], 2 * got[2], atol=1e-12)
+    # Order-free: a circular shift of the take, or a phase alignment, changes nothing.
+    rolled = walk.with_frames(np.roll(walk.frames, 9, axis=0))
+    aligned = dataclasses.replace(full, phase="xcorr", n_frames=walk.n_frames)
+    np.testing.assert_allclose(
+        feature_matrix(rolled, aligned)[:2],
+        feature_matrix(walk, dataclasses.replace(full, n_frames=walk.n_frames))[:2],
+        atol=1e-12,
+    )
+
+
+@pytest.mark.parametrize("summary", [None, "stats", "stats+velocity"])
+def test_normalizer_uses_training_statistics_only(summary):
+    rng = np.random.default_rng(5)
+    n, d = 9, 4
+    spec = FeatureSpec(n_frames=n, summary=summary)
+    trajs = rng.normal(size=(12, n, d)) * [1.0, 3.0, 0.5, 2.0] + [0.0, 5.0, -1.0, 2.0]
+    trajs[:, :, 3] = 7.0  # a constant channel
+    train, test = trajs[:8], trajs[8:]
+
+    def vec(t, s=spec):
+        if s.summary is None:
+            return t.reshape(len(t), -1)
+        rows = [t.mean(1), t.std(1)]
+        if s.summary == "stats+velocity":
+            rows.append(np.sqrt(np.mean(np.diff(t, axis=1) ** 2, 1)))
+        return np.stack(rows, 1).reshape(len(t), -1)
+
+    norm = FeatureNormalizer(spec).fit(vec(train))
+    flat = train.reshape(-1, d)
+    np.testing.assert_allclose(norm.mean_[:3], flat.mean(0)[:3], atol=1e-12)
+    np.testing.assert_allclose(norm.scale_[:3], flat.std(0)[:3], atol=1e-12)
+    assert norm.active_.tolist() == [True, True, True, False]
+    # Equal to the summary of the trajectories z-scored with the training frames' statistics.
+    z = (test - flat.mean(0)) / np.where(flat.std(0) > 0, flat.std(0), np.inf)
+    np.testing.assert_allclose(norm.transform(vec(test)), vec(z), atol=1e-12)
+    # The test vectors play no part: changing them changes only their own output.
+    again = FeatureNormalizer(spec).fit(vec(train))
+    np.testing.assert_array_equal(again.mean_, norm.mean_)
+    np.testing.assert_allclose(norm.transform(vec(test)[0]), norm.transform(vec(test))[0])
+    with pytest.raises(ValueError, match="values per vector"):
+        norm.transform(np.zeros((1, vec(test).shape[1] + feature_rows(spec))))
+    with pytest.raises(ValueError, match="not fitted"):
+        FeatureNormalizer(spec).transform(vec(test))
+
+
+def test_dtw_recovers_a_shift_and_a_warp():
+    t = np.linspace(0.0, 1.0, 60)
+    ref = np.stack([np.sin(2 * np.pi * t), np.cos(3 * np.pi * t), t**2], axis=1)
+    path, cost = dtw_path(ref, ref)
+    np.testing.assert_array_equal(path, np.stack([np.arange(60)] * 2, 1))
+    assert cost == pytest.approx(0.0, abs=1e-9)
+    # A delay by 7 frames (the first frame held): the path runs 7 frames off the diagonal.
+    shifted = np.concatenate([np.repeat(ref[:1], 7, 0), ref[:-7]])
+    path, _ = dtw_path(shifted, ref, band=0.2)
+    inner = path[(path[:, 1] > 0) & (path[:, 1] < 52)]
+    assert np.all(inner[:, 0] - inner[:, 1] == 7)
+    np.testing.assert_allclose(dtw_warp(shifted, ref, 0.2)[:53], ref[:53], atol=1e-12)
+    # A smooth monotone warp of time, x(i) = ref(59 * t_i**1.6): the path recovers it to within
+    # one frame, and warping undoes it up to the sampling error.
+    warped = np.stack([np.interp(t**1.6, t, ref[:, k]) for k in range(3)], 1)
+    path, _ = dtw_path(warped, ref)
+    assert np.abs(59 * t[path[:, 0]] ** 1.6 - path[:, 1]).max() <= 1.0
+    before = np.abs(warped - ref).mean()
+    after = np.abs(dtw_warp(warped, ref) - ref).mean()
+    assert before > 0.3 and after < 0.03
+    # The band limits how far the path may leave the diagonal.
+    path, _ = dtw_path(warped, ref, band=0.05)
+    assert np.abs(path[:, 0] - path[:, 1]).max() <= 3
+
+
+def test_phase_dtw_aligns_a_time_warped_take(walk):
+    spec = FeatureSpec(representation="rotvec", n_frames=48)
+    ref = feature_matrix(walk, spec)
+    u = np.linspace(0.0, 1.0, walk.n_frames) ** 1.5  # slow start, fast end
+    idx = np.round(u * (walk.n_frames - 1)).astype(int)
+    slow = walk.with_frames(walk.frames[idx])
+    dtw = dataclasses.replace(spec, phase="dtw", dtw_band=None)
+    before = np.abs(feature_matrix(slow, spec) - ref).mean()
+    after = np.abs(feature_matrix(slow, dtw, reference=ref) - ref).mean()
+    assert after < 0.3 * before
+    with pytest.raises(ValueError, match="needs a reference"):
+        feature_matrix(slow, dtw)
