@@ -54,6 +54,7 @@ from .motion import (
     matrix_to_euler,
     rotation_about,
 )
+from .presets import FEATURE_PRESETS, preset
 from .render import plot_confusion, render_side_by_side
 from .synth import EMOTIONS, gait_skeleton, synthesize_gait_corpus, write_corpus
 from .synthesis import MultilinearMotionModel, motion_from_features, synthesize_motions
@@ -119,6 +120,7 @@ __all__ = [
     "BANDAI_CONTENTS",
     "BANDAI_STYLES",
     "EMOTIONS",
+    "FEATURE_PRESETS",
     "METHODS",
     "Context",
     "Corpus",
@@ -159,6 +161,7 @@ __all__ = [
     "motion_from_features",
     "multi_mode_dot",
     "plot_confusion",
+    "preset",
     "read_amc",
     "read_asf",
     "read_asf_amc",

@@ -18,9 +18,35 @@ METHODS = ("paper", "multilinear", "multilinear-projection", "nearest", "nearest
 
 
 def _spec(args):
-    from .features import FeatureSpec
+    """The FeatureSpec of the command line: the --features preset's, changed by the options
+    given."""
+    from .presets import preset
 
-    return FeatureSpec(n_frames=args.frames, representation=args.representation)
+    given = {
+        "n_frames": args.frames,
+        "representation": args.representation,
+        "summary": None if args.summary == "none" else args.summary,
+        "phase": None if args.phase == "none" else args.phase,
+    }
+    chosen = {k: v for k, v in given.items() if getattr(args, _OPT[k]) is not None}
+    return preset(getattr(args, "features", None) or "paper", **chosen)[0]
+
+
+# FeatureSpec field -> command-line option (dest)
+_OPT = {"n_frames": "frames", "representation": "representation", "summary": "summary",
+        "phase": "phase"}  # fmt: skip
+
+
+def _normalizer(args, corpus):
+    """A per-channel z-score fitted inside each training set (--normalize, or the preset's),
+    or None."""
+    from .features import FeatureNormalizer
+    from .presets import FEATURE_PRESETS
+
+    normalize = args.normalize
+    if normalize is None:
+        normalize = FEATURE_PRESETS[getattr(args, "features", None) or "paper"][1]
+    return FeatureNormalizer(corpus.spec) if normalize else None
 
 
 def _load(name: str, args, workdir: Path):
@@ -98,6 +124,7 @@ def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_na
         every_take=True,
         progress=not args.quiet,
         method=method,
+        normalizer=_normalizer(args, corpus),
     )
     seconds = time.perf_counter() - t0
     n = len(res.predictions)
@@ -219,7 +246,12 @@ def cmd_recognize(args) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         corpus, _ = _load(args.corpus, args, Path(tmp))
-    model = MotionRecognizer(criterion=args.criterion, path=args.path, method=args.method)
+    model = MotionRecognizer(
+        criterion=args.criterion,
+        path=args.path,
+        method=args.method,
+        normalizer=_normalizer(args, corpus),
+    )
     model.fit(
         corpus.take_vectors,
         [corpus.subjects[s] for s in corpus.take_subjects],
@@ -298,9 +330,37 @@ def main(argv=None) -> int:
     def common(sp):
         sp.add_argument("--criterion", default="relative", choices=("relative", "frobenius"))
         sp.add_argument("--path", default="fast", choices=("fast", "svd", "literal"))
-        sp.add_argument("--frames", type=int, default=64, help="frames after resampling")
         sp.add_argument(
-            "--representation", default="euler", choices=("euler", "sincos", "rotvec")
+            "--frames", type=int, help="frames after resampling (default: FeatureSpec's)"
+        )
+        sp.add_argument(
+            "--representation",
+            choices=("euler", "sincos", "rotvec", "quaternion", "positions"),
+            help="joint-angle representation, or joint positions (default: FeatureSpec's)",
+        )
+        sp.add_argument(
+            "--summary",
+            choices=("none", "stats", "stats+velocity"),
+            help="replace the frames by per-channel time statistics (default: FeatureSpec's)",
+        )
+        sp.add_argument(
+            "--phase",
+            choices=("none", "harmonic", "xcorr", "dtw"),
+            help="phase alignment (default: FeatureSpec's)",
+        )
+        sp.add_argument(
+            "--features",
+            choices=("paper", "recognition"),
+            default="paper",
+            help="feature preset: the paper's angle trajectories, or the setting chosen by "
+            "nested leave-one-out (docs/results.md); the options below override its fields",
+        )
+        sp.add_argument(
+            "--normalize",
+            action=argparse.BooleanOptionalAction,
+            default=None,
+            help="per-channel z-score with each training set's statistics (default: the "
+            "preset's)",
         )
         sp.add_argument("--people", type=int, default=10, help="people in the demo corpus")
         sp.add_argument("--seed", type=int, default=0, help="seed of the demo corpus")

@@ -305,3 +305,42 @@ def test_evaluate_all_writes_markdown_with_command_recall_and_interval(tmp_path,
     assert text.count("| paper |") == 2 and text.count("| pca |") == 2
     out = capsys.readouterr().out
     assert "recall: happy" in out and "Wilson" in out
+
+
+def test_evaluate_feature_options_reach_the_features(tmp_path, capsys):
+    # --representation/--summary/--normalize change the features (T) and the normalizer is
+    # fitted per fold; omitted options keep FeatureSpec's defaults
+    from mocaptensor.cli import _spec
+
+    base = ["evaluate", "demo", "--people", "4", "--frames", "16", "--quiet", "--method",
+            "nearest", "--out", str(tmp_path)]  # fmt: skip
+    assert main(base + ["--representation", "positions", "--summary", "stats", "--normalize"]) == 0
+    out = capsys.readouterr().out
+    assert "method nearest" in out and "accuracy" in out
+    t_sum = int(re.search(r"T = (\d+)", out).group(1))
+    assert main(base) == 0
+    t_traj = int(re.search(r"T = (\d+)", capsys.readouterr().out).group(1))
+    assert t_sum < t_traj  # two summary rows instead of 16 frames
+    import argparse
+
+    ns = argparse.Namespace(frames=None, representation=None, summary=None, phase=None,
+                            features="paper")
+    assert _spec(ns) == mct.FeatureSpec()
+
+
+def test_features_preset_recognition(tmp_path, capsys):
+    from mocaptensor.presets import preset
+
+    spec, norm = preset("recognition")
+    assert (spec.representation, spec.summary, spec.n_frames) == (
+        "quaternion", "stats+velocity", 32)
+    assert norm is not None and preset("paper")[1] is None
+    assert preset("recognition", n_frames=16)[0].n_frames == 16
+    with pytest.raises(ValueError, match="preset: expected one of"):
+        preset("best")
+    base = ["evaluate", "demo", "--people", "4", "--quiet", "--method", "multilinear",
+            "--out", str(tmp_path)]  # fmt: skip
+    assert main(base + ["--features", "recognition"]) == 0
+    t_rec = int(re.search(r"T = (\d+)", capsys.readouterr().out).group(1))
+    assert main(base + ["--features", "recognition", "--no-normalize", "--frames", "16"]) == 0
+    assert int(re.search(r"T = (\d+)", capsys.readouterr().out).group(1)) == t_rec  # summary
