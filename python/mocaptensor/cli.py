@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import tempfile
@@ -213,6 +214,8 @@ def _write_markdown(path: Path, args, corpus, rows, chance: float) -> None:
     """The summary of `evaluate --method all` as a Markdown section (docs/results.md)."""
     classes = list(rows[0][1].classes)
     cmd = "mocaptensor " + " ".join(shlex.quote(a) for a in args.argv)
+    # links to the confusion PNGs, relative to the Markdown file
+    png_dir = Path(os.path.relpath(Path(args.out).resolve(), path.resolve().parent)).as_posix()
     head = (
         f"### {args.corpus}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, "
         f"T = {corpus.shape[2]}, {len(rows[0][1].predictions)} queries, chance {chance:.1f}%"
@@ -227,7 +230,7 @@ def _write_markdown(path: Path, args, corpus, rows, chance: float) -> None:
         lo, hi = _interval(res)
         lines.append(
             f"| {method} | {100 * res.accuracy:.1f}% | {100 * lo:.1f}-{100 * hi:.1f}% | "
-            f"{sec:.1f} | confusion_{method}.png |"
+            f"{sec:.1f} | [png]({png_dir}/confusion_{method}.png) |"
         )
     lines += ["", "Per-class recall (%):", "", "| method | " + " | ".join(map(str, classes)) + " |"]
     lines.append("|---|" + "---|" * len(classes))

@@ -302,6 +302,7 @@ def test_evaluate_all_writes_markdown_with_command_recall_and_interval(tmp_path,
     text = md.read_text()
     assert "`mocaptensor evaluate demo --people 4" in text
     assert "| method | accuracy | 95% CI (Wilson) |" in text and "Per-class recall" in text
+    assert "[png](out/confusion_paper.png)" in text
     assert text.count("| paper |") == 2 and text.count("| pca |") == 2
     out = capsys.readouterr().out
     assert "recall: happy" in out and "Wilson" in out
