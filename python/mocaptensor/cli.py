@@ -348,8 +348,9 @@ def main(argv=None) -> int:
         )
         sp.add_argument(
             "--phase",
-            choices=("none", "harmonic", "xcorr", "dtw"),
-            help="phase alignment (default: FeatureSpec's)",
+            # dtw needs a reference motion per query (Python API: features.dtw_warp)
+            choices=("none", "harmonic", "xcorr"),
+            help="phase alignment of cyclic clips (default: FeatureSpec's)",
         )
         sp.add_argument(
             "--features",
