@@ -120,7 +120,7 @@ int main(int argc, char **argv) {
 
     /* growth in K = M*N at fixed T, and the cost model */
     size_t ms[] = {10, 20, 20, 30, 40, 50, 60, 100}, ns[] = {3, 3, 5, 5, 5, 5, 5, 10};
-    double xs[8][3], ys[8];
+    double xs[8][3], ys[8], phase_at[8][3];
     int npts = 0;
     printf("growth (T=%zu): K, ms/query, phases [pass, updates, products, compare] ms, create\n",
            T);
@@ -138,31 +138,28 @@ int main(int argc, char **argv) {
         xs[npts][0] = (double)T * (double)K;
         xs[npts][1] = pow((double)K, 3);
         xs[npts][2] = pow((double)K, 4);
+        phase_at[npts][0] = ph[0];
+        phase_at[npts][1] = ph[1];
+        phase_at[npts][2] = ph[2] + ph[3];
         ys[npts++] = tq;
     }
-    /* least squares for t = a x0 + b x1 + c x2, weighted by 1/t (relative error): the
-     * 3 x 3 normal equations by Cramer's rule */
-    double A[3][3] = {{0}}, rhs[3] = {0}, coef[3] = {0};
-    for (int p = 0; p < npts; p++) {
-        double w = 1 / (ys[p] * ys[p]);
-        for (int i = 0; i < 3; i++) {
-            rhs[i] += w * xs[p][i] * ys[p];
-            for (int j = 0; j < 3; j++) A[i][j] += w * xs[p][i] * xs[p][j];
+    /* The model, one term per phase (each fitted on its own phase by least squares weighted
+     * by 1/t, so relative error counts): pass = a T K, updates = b K^3, products = c K^4.
+     * (One fit of all three terms to the totals is ill-posed here: K^3 and K^4 are nearly
+     * collinear over K = 30..300, and it returned a negative c.) */
+    double coef[3] = {0};
+    for (int term = 0; term < 3; term++) {
+        double num = 0, den = 0;
+        for (int p = 0; p < npts; p++) {
+            double y = phase_at[p][term], x = xs[p][term];
+            if (y <= 0) continue;
+            num += x / y;     /* sum (x/y) * (y/y) */
+            den += x * x / (y * y);
         }
+        coef[term] = den > 0 ? num / den : 0;
     }
-#define DET3(m)                                                                                    \
-    ((m)[0][0] * ((m)[1][1] * (m)[2][2] - (m)[1][2] * (m)[2][1]) -                                 \
-     (m)[0][1] * ((m)[1][0] * (m)[2][2] - (m)[1][2] * (m)[2][0]) +                                 \
-     (m)[0][2] * ((m)[1][0] * (m)[2][1] - (m)[1][1] * (m)[2][0]))
-    double det = DET3(A);
-    for (int c = 0; c < 3 && npts >= 3; c++) {
-        double B[3][3];
-        memcpy(B, A, sizeof B);
-        for (int i = 0; i < 3; i++) B[i][c] = rhs[i];
-        coef[c] = DET3(B) / det;
-    }
-    printf("cost model: t = %.3g s * T*K + %.3g s * K^3 + %.3g s * K^4\n", coef[0], coef[1],
-           coef[2]);
+    printf("cost model: pass %.3g s * T*K, updates %.3g s * K^3, products %.3g s * K^4\n",
+           coef[0], coef[1], coef[2]);
     for (int p = 0; p < npts; p++)
         printf("  K=%4.0f measured %.2f ms, model %.2f ms\n", cbrt(xs[p][1]), ys[p] * 1e3,
                (coef[0] * xs[p][0] + coef[1] * xs[p][1] + coef[2] * xs[p][2]) * 1e3);
