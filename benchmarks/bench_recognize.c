@@ -118,6 +118,15 @@ int main(int argc, char **argv) {
     for (int p = 0; p < 4; p++) printf(" %s %.1f%%,", names[p], 100 * ph[p] / tot);
     printf(" (%.3f s of %.3f s timed)\n", tot, tb * 1000);
 
+    /* growth in T at K = 30: only the pass over D should grow (a T K) */
+    printf("growth in T (M=10 N=3): T, ms/query, pass ms\n");
+    const size_t Ts[] = {2000, 18000, 72000};
+    for (int g = 0; g < 3; g++) {
+        double tq = per_query(ctx, 10, 3, Ts[g], 1, 10, MCT_PATH_FAST, ph);
+        printf("  T=%zu: %.3f ms  pass %.3f ms  (rest %.3f ms)\n", Ts[g], tq * 1e3, ph[0] * 1e3,
+               (ph[1] + ph[2] + ph[3]) * 1e3);
+    }
+
     /* growth in K = M*N at fixed T, and the cost model */
     size_t ms[] = {10, 20, 20, 30, 40, 50, 60, 100}, ns[] = {3, 3, 5, 5, 5, 5, 5, 10};
     double xs[8][3], ys[8], phase_at[8][3];
