@@ -570,6 +570,22 @@ static int gram_factor(double *g, size_t n, double *w, const double *old, size_t
     return 0;
 }
 
+/* g = g0 (n x n, a mode-1 or mode-2 Gram matrix of the database) with row and column
+ * `row` (the substituted subject or action) changed by the query: entry (row, i) gains
+ * gq[c] - gf[c] for the cell c = base + i step of the same action (subject), and
+ * (row, row) gains dkk = |c_query|^2 - |c0_k|^2. */
+static void gram_with_query(double *g, const double *g0, size_t n, size_t row, size_t base,
+                            size_t step, const double *gq, const double *gf, double dkk) {
+    memcpy(g, g0, n * n * sizeof(double));
+    for (size_t i = 0; i < n; i++) {
+        if (i == row) continue;
+        double dl = gq[base + i * step] - gf[base + i * step];
+        g[row * n + i] += dl;
+        g[i * n + row] += dl;
+    }
+    g[row * n + row] += dkk;
+}
+
 /* The fast path, per problem (query with coordinates cq, inner products gq and
  * |cq|^2 qq; cell k): the same outputs as candidate_factors, plus yk, the query's
  * fibre in the basis diag(Q_k, 1), from one rank-one update and two small
@@ -598,23 +614,9 @@ static int candidate_update(const mct_recognizer *r, const double *cq, const dou
      * row and column changed by the query's inner products */
     size_t ik = k / N, jk = k % N;
     double *g = w->gm;
-    memcpy(g, r->g1, M * M * sizeof(double));
-    for (size_t i = 0; i < M; i++) {
-        if (i == ik) continue;
-        double dl = gq[i * N + jk] - gf[i * N + jk];
-        g[ik * M + i] += dl;
-        g[i * M + ik] += dl;
-    }
-    g[ik * M + ik] += qq - gf[k];
+    gram_with_query(g, r->g1, M, ik, jk, N, gq, gf, qq - gf[k]);
     if (gram_factor(g, M, w->wv, r->u1, r1, u1t) != 0) return -1;
-    memcpy(g, r->g2, N * N * sizeof(double));
-    for (size_t j = 0; j < N; j++) {
-        if (j == jk) continue;
-        double dl = gq[ik * N + j] - gf[ik * N + j];
-        g[jk * N + j] += dl;
-        g[j * N + jk] += dl;
-    }
-    g[jk * N + jk] += qq - gf[k];
+    gram_with_query(g, r->g2, N, jk, ik * N, 1, gq, gf, qq - gf[k]);
     if (gram_factor(g, N, w->wv, r->u2, r2, u2t) != 0) return -1;
     return 0;
 }
