@@ -143,4 +143,9 @@ int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, dou
 unsigned mct_num_threads(size_t items);
 void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *arg);
 
+/* The database D (m x n x t, shape already checked) is finite and not all zero; the error
+ * names fn and the first bad entry (recognize.c). */
+mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
+                              const char *fn);
+
 #endif

@@ -172,15 +172,7 @@ mct_status mct_multilinear_create(mct_context *ctx, const double *d, size_t m, s
               "mct_multilinear_create: tol %g is not in [0, 1)", o.tol);
     MCT_CHECK(!(isfinite(o.ridge) && o.ridge >= 0), MCT_ERR_INVALID_ARG,
               "mct_multilinear_create: ridge %g is not a finite number >= 0", o.ridge);
-    double dmax = 0;
-    for (size_t e = 0; e < total; e++) {
-        MCT_CHECK(!isfinite(d[e]), MCT_ERR_INVALID_ARG,
-                  "mct_multilinear_create: D[%zu, %zu, %zu] is not finite", e / (n * t),
-                  (e / t) % n, e % t);
-        if (fabs(d[e]) > dmax) dmax = fabs(d[e]);
-    }
-    MCT_CHECK(dmax == 0, MCT_ERR_INVALID_ARG,
-              "mct_multilinear_create: D (%zu x %zu x %zu) is all zeros", m, n, t);
+    MCT_TRY(mct_check_database(ctx, d, m, n, t, "mct_multilinear_create"));
     mct_hosvd_options ho = mct_hosvd_options_default();
     ho.method = MCT_FACTOR_SVD;
     ho.rank = o.rank;

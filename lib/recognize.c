@@ -125,6 +125,21 @@ static mct_status check_options(mct_context *ctx, const mct_recognizer_options *
     return MCT_OK;
 }
 
+mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
+                              const char *fn) {
+    double dmax = 0;
+    for (size_t e = 0; e < m * n * t; e++) {
+        if (!isfinite(d[e]))
+            return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: D[%zu, %zu, %zu] is not finite", fn,
+                            e / (n * t), (e / t) % n, e % t);
+        if (fabs(d[e]) > dmax) dmax = fabs(d[e]);
+    }
+    if (dmax == 0)
+        return mct_fail(ctx, MCT_ERR_INVALID_ARG,
+                        "%s: D (%zu x %zu x %zu) is all zeros: its core is empty", fn, m, n, t);
+    return MCT_OK;
+}
+
 static mct_status update_setup(mct_recognizer *r);
 
 mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
@@ -145,16 +160,7 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     MCT_TRY(check_options(ctx, &o));
     if (o.products == MCT_PRODUCTS_AUTO)
         o.products = ctx->info.is_cpu ? MCT_PRODUCTS_HOST : MCT_PRODUCTS_DEVICE;
-    double dmax = 0;
-    for (size_t e = 0; e < total; e++) {
-        MCT_CHECK(!isfinite(d[e]), MCT_ERR_INVALID_ARG,
-                  "mct_recognizer_create: D[%zu, %zu, %zu] is not finite", e / (n * t),
-                  (e / t) % n, e % t);
-        if (fabs(d[e]) > dmax) dmax = fabs(d[e]);
-    }
-    MCT_CHECK(dmax == 0, MCT_ERR_INVALID_ARG,
-              "mct_recognizer_create: D (%zu x %zu x %zu) is all zeros: its core is empty", m, n,
-              t);
+    MCT_TRY(mct_check_database(ctx, d, m, n, t, "mct_recognizer_create"));
     r = calloc(1, sizeof *r);
     MCT_CHECK(!r, MCT_ERR_NOMEM, "mct_recognizer_create: calloc failed");
     r->ctx = ctx;
