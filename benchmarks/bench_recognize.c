@@ -67,7 +67,7 @@ static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q
     }
     g_create = now() - tc;
     double *e = malloc(q * m * n * sizeof(double)), best = 1e30, before[4], after[4];
-    mct_recognize(r, d + m * n * t, q, e, NULL); /* warm-up: kernel builds */
+    if (m * n <= 300) mct_recognize(r, d + m * n * t, q, e, NULL); /* warm-up: kernel builds */
     mct_recognizer_timings(r, before);
     for (int k = 0; k < reps; k++) {
         double t0 = now();
@@ -130,7 +130,7 @@ int main(int argc, char **argv) {
     /* growth in K = M*N at fixed T, and the cost model */
     size_t ms[] = {10, 20, 20, 30, 40, 50, 60, 100}, ns[] = {3, 3, 5, 5, 5, 5, 5, 10};
     double xs[8][3], ys[8], phase_at[8][3];
-    int npts = 0;
+    int npts = 0, nfit = 0; /* the model is fitted on K <= 300 only, and tested beyond */
     printf("growth (T=%zu): K, ms/query, phases [pass, updates, products, compare] ms, create\n",
            T);
     for (int g = 0; g < 8; g++) {
@@ -151,6 +151,7 @@ int main(int argc, char **argv) {
         phase_at[npts][1] = ph[1];
         phase_at[npts][2] = ph[2] + ph[3];
         ys[npts++] = tq;
+        if (K <= 300) nfit = npts;
     }
     /* The model, one term per phase (each fitted on its own phase by least squares weighted
      * by 1/t, so relative error counts): pass = a T K, updates = b K^3, products = c K^4.
@@ -159,7 +160,7 @@ int main(int argc, char **argv) {
     double coef[3] = {0};
     for (int term = 0; term < 3; term++) {
         double num = 0, den = 0;
-        for (int p = 0; p < npts; p++) {
+        for (int p = 0; p < nfit; p++) {
             double y = phase_at[p][term], x = xs[p][term];
             if (y <= 0) continue;
             num += x / y;     /* sum (x/y) * (y/y) */
@@ -167,11 +168,13 @@ int main(int argc, char **argv) {
         }
         coef[term] = den > 0 ? num / den : 0;
     }
-    printf("cost model: pass %.3g s * T*K, updates %.3g s * K^3, products %.3g s * K^4\n",
+    printf("cost model (fitted on K <= 300): pass %.3g s * T*K, updates %.3g s * K^3, products "
+           "%.3g s * K^4\n",
            coef[0], coef[1], coef[2]);
     for (int p = 0; p < npts; p++)
-        printf("  K=%4.0f measured %.2f ms, model %.2f ms\n", cbrt(xs[p][1]), ys[p] * 1e3,
-               (coef[0] * xs[p][0] + coef[1] * xs[p][1] + coef[2] * xs[p][2]) * 1e3);
+        printf("  K=%4.0f measured %.2f ms, model %.2f ms%s\n", cbrt(xs[p][1]), ys[p] * 1e3,
+               (coef[0] * xs[p][0] + coef[1] * xs[p][1] + coef[2] * xs[p][2]) * 1e3,
+               p < nfit ? "" : "  (not in the fit)");
     printf("  model for M=100 N=10 (K=1000): %.1f s per query\n",
            coef[0] * (double)T * 1000 + coef[1] * 1e9 + coef[2] * 1e12);
     mct_context_destroy(ctx);

@@ -133,6 +133,15 @@ void mct_sign_largest_positive(double *u, size_t m, size_t k);
  * mct_rank1_svd_work(n) doubles, iwork 3 n entries. Returns 0, or the LAPACK dlasd4 failure
  * (> 0). */
 size_t mct_rank1_svd_work(size_t n);
+/* The same for diag(d)^2 + rho z z^T (rho > 0), and, when u is not NULL (rho = 1,
+ * relative = 0 only), the left singular vectors of [diag(d); z^T] as the rows of u
+ * (n x (n + 1); entry n is the z row). relative (the recognizer's inverted downdate, d > 0):
+ * deflation tolerances relative to each d_j instead of LAPACK's absolute ones, the largest
+ * root by a monotone Newton iteration (dlasd4 may not converge on it when rho is large),
+ * and rho = INFINITY allowed: the limit, whose largest root is then about |z| d_max / eps. */
+int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int relative,
+                     double *sigma, double *v, int transposed, double *u, double *work,
+                     size_t *iwork);
 int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, double *v,
                   int transposed, double *work, size_t *iwork);
 

@@ -12,11 +12,23 @@
  *           substituted tensor is exactly Y x3 Q with Y the M x N x (r3+1)
  *           coordinate tensor, and the HOSVD of Y gives the HOSVD of the
  *           substituted tensor (U3' = Q P). So only U3^T d touches length T
- *           (one matrix product for a batch of queries); every candidate is
- *           three small SVDs (LAPACK, in parallel over candidates) and three
- *           batched OpenCL products plus a batched comparison. Nothing is
- *           squared (no Gram matrices), so small singular values keep the
+ *           (one matrix product for a batch of queries). The T mode of Y is the
+ *           database's coordinates C0 with row k replaced: an SVD update and
+ *           downdate, solved in the singular-value domain by the secular
+ *           equation (secular.c), O(K^2) per candidate; modes 1 and 2 come from
+ *           the M x M and N x N Grams changed in one row. Two routes:
+ *             downdate (host products, the default on a CPU device): the query
+ *               appended to C0 once per query (an update), then each candidate
+ *               deletes its cell's row (an inverted downdate); the database side
+ *               is one SVD of C0: O(K r3^2) to build, O(K^2) memory;
+ *             bases (device products): the SVD of C0 without row k precomputed
+ *               for every k (O(K^4) to build, K r3 (r3 + K) doubles), each
+ *               candidate one update; past a memory budget, the svd path.
+ *           Then the cores: three products per candidate (OpenBLAS on the host,
+ *           or batched OpenCL kernels) and the comparison. Nothing is squared
+ *           (no Gram matrix of the T mode), so small singular values keep the
  *           accuracy of the literal path.
+ *  svd      the same coordinates, three LAPACK SVDs of Y per candidate.
  *
  * Well-definedness (each has a test in tests/c/test_recognize.c):
  *  - ranks: the database's numerical ranks (rank_tol); the T-mode basis is thin,
@@ -29,6 +41,7 @@
  */
 #include "internal.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -60,6 +73,12 @@ struct mct_recognizer {
     double *g1, *g2; /* M x M, N x N: the database's mode-1 and mode-2 Gram matrices */
     double *pk;      /* K x K x r3: C0 Q_k, every fibre in the basis of cell k's Q_k (host) */
     cl_mem pkb;      /* the same on the device (device products) */
+    /* the downdate route (host products; no per-cell bases), set up by downdate_setup() */
+    int downdate;
+    double *vc; /* K x r3: C0 = Vc diag(sc) Wc^T */
+    double *sc; /* r3 */
+    double *wc; /* r3 x r3, row-major */
+    double *u0; /* K: |row k of an orthonormal basis of C0's left null space| (0 if r3 = K) */
     double timing[4];
 };
 
@@ -94,6 +113,10 @@ void mct_recognizer_destroy(mct_recognizer *r) {
     free(r->g1);
     free(r->g2);
     free(r->pk);
+    free(r->vc);
+    free(r->sc);
+    free(r->wc);
+    free(r->u0);
     if (r->pkb) clReleaseMemObject(r->pkb);
     if (r->u3t) clReleaseMemObject(r->u3t);
     if (r->c0b) clReleaseMemObject(r->c0b);
@@ -500,26 +523,68 @@ static void setup_worker(void *arg, unsigned tid) {
     free(a);
 }
 
+/* The downdate route's database side: the SVD of C0 (K x r3) and, where r3 < K, the
+ * norm of each row of its left null space's basis (u0: 1 - |row k of Vc|^2 would lose its
+ * digits by cancellation when small). O(K r3^2) work and K (r3 + 1) + r3 (r3 + 1) doubles,
+ * instead of the bases' O(K^4) and K r3 (r3 + K). */
+static mct_status downdate_setup(mct_recognizer *r) {
+    mct_context *ctx = r->ctx;
+    mct_status st = MCT_OK;
+    size_t K = r->k, r3 = r->r[2], ucols = r3 < K ? K : r3;
+    double *a = malloc(K * r3 * sizeof(double)), *u = malloc(K * ucols * sizeof(double));
+    double *vt = malloc(r3 * r3 * sizeof(double)), *superb = malloc(r3 * sizeof(double));
+    r->vc = malloc(K * r3 * sizeof(double));
+    r->sc = malloc(r3 * sizeof(double));
+    r->wc = malloc(r3 * r3 * sizeof(double));
+    r->u0 = calloc(K, sizeof(double));
+    MCT_CHECK(!a || !u || !vt || !superb || !r->vc || !r->sc || !r->wc || !r->u0, MCT_ERR_NOMEM,
+              "mct_recognizer_create: malloc for the fast path (K = %zu) failed", K);
+    memcpy(a, r->c0, K * r3 * sizeof(double));
+    lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, r3 < K ? 'A' : 'S', 'A', (lapack_int)K,
+                                     (lapack_int)r3, a, (lapack_int)r3, r->sc, u,
+                                     (lapack_int)ucols, vt, (lapack_int)r3, superb);
+    MCT_CHECK(info != 0, MCT_ERR_LAPACK,
+              "mct_recognizer_create: LAPACKE_dgesvd of the database's T-mode coordinates "
+              "(%zu x %zu) failed (info %d)",
+              K, r3, (int)info);
+    for (size_t k = 0; k < K; k++) {
+        memcpy(r->vc + k * r3, u + k * ucols, r3 * sizeof(double));
+        double s = 0;
+        for (size_t c = r3; c < ucols; c++) s += u[k * ucols + c] * u[k * ucols + c];
+        r->u0[k] = sqrt(s);
+    }
+    for (size_t e = 0; e < r3; e++)
+        for (size_t i = 0; i < r3; i++) r->wc[e * r3 + i] = vt[i * r3 + e];
+cleanup:
+    free(a);
+    free(u);
+    free(vt);
+    free(superb);
+    return st;
+}
+
 static mct_status update_setup(mct_recognizer *r) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
     size_t M = r->m, N = r->n, K = r->k, r3 = r->r[2];
     double *pk = NULL;
+    /* host products take the downdate route; MCT_FAST_ROUTE=bases (a diagnostic, for
+     * benchmarks) and device products, whose kernels read per-cell bases, take the bases */
+    const char *route = getenv("MCT_FAST_ROUTE");
+    r->downdate = r->o.products == MCT_PRODUCTS_HOST && !(route && strcmp(route, "bases") == 0);
     double cap = (double)MCT_UPDATE_BYTES;
     const char *env = getenv("MCT_FAST_MAX_BYTES"); /* a larger budget, for big benchmarks */
     if (env && *env && strtod(env, NULL) > 0) cap = strtod(env, NULL);
-    if ((double)K * (double)r3 * (double)(r3 + K) * sizeof(double) > cap) {
+    if (!r->downdate && (double)K * (double)r3 * (double)(r3 + K) * sizeof(double) > cap) {
         r->o.path = MCT_PATH_SVD;
         return MCT_OK;
     }
     r->gf = malloc(K * K * sizeof(double));
     r->g1 = calloc(M * M, sizeof(double));
     r->g2 = calloc(N * N, sizeof(double));
-    r->lk = calloc(K * r3, sizeof(double));
-    r->qk = malloc(K * r3 * r3 * sizeof(double));
-    pk = malloc(K * K * r3 * sizeof(double));
-    MCT_CHECK(!r->gf || !r->g1 || !r->g2 || !r->lk || !r->qk || !pk, MCT_ERR_NOMEM,
-              "mct_recognizer_create: malloc for the fast path's %zu bases failed", K);
+    MCT_CHECK(!r->gf || !r->g1 || !r->g2, MCT_ERR_NOMEM,
+              "mct_recognizer_create: malloc for the fast path's Gram matrices (K = %zu) failed",
+              K);
     cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)K, (int)K, (int)r3, 1.0, r->c0,
                 (int)r3, r->c0, (int)r3, 0.0, r->gf, (int)K);
     for (size_t i = 0; i < M; i++)
@@ -528,6 +593,12 @@ static mct_status update_setup(mct_recognizer *r) {
     for (size_t j = 0; j < N; j++)
         for (size_t j2 = 0; j2 < N; j2++)
             for (size_t i = 0; i < M; i++) r->g2[j * N + j2] += r->gf[(i * N + j) * K + i * N + j2];
+    if (r->downdate) return downdate_setup(r);
+    r->lk = calloc(K * r3, sizeof(double));
+    r->qk = malloc(K * r3 * r3 * sizeof(double));
+    pk = malloc(K * K * r3 * sizeof(double));
+    MCT_CHECK(!r->lk || !r->qk || !pk, MCT_ERR_NOMEM,
+              "mct_recognizer_create: malloc for the fast path's %zu bases failed", K);
     size_t rows = K - 1, ns = rows < r3 ? rows : r3;
     setup_job job = {r, rows, ns, 0, 0};
     if (rows == 0) {
@@ -554,9 +625,29 @@ cleanup:
 }
 
 typedef struct {
-    double *b, *dg, *lam, *q2, *work, *gm, *wv;
+    double *b, *dg, *lam, *q2, *work, *gm, *wv, *l1;
     size_t *iwork;
 } uscratch;
+
+static int gram_factor(double *g, size_t n, double *w, const double *old, size_t rank,
+                       double *ut);
+static void gram_with_query(double *g, const double *g0, size_t n, size_t row, size_t base,
+                            size_t step, const double *gq, const double *gf, double dkk);
+
+/* Modes 1 and 2 of a candidate (cell k, the query's inner products gq and |cq|^2 qq):
+ * the database's Grams with the substituted subject's (action's) row and column changed,
+ * then their aligned eigenvectors. */
+static int mode12_factors(const mct_recognizer *r, const double *gq, double qq, size_t k,
+                          double *u1t, double *u2t, uscratch *w) {
+    size_t M = r->m, N = r->n, K = r->k, ik = k / N, jk = k % N;
+    const double *gf = r->gf + k * K;
+    double *g = w->gm;
+    gram_with_query(g, r->g1, M, ik, jk, N, gq, gf, qq - gf[k]);
+    if (gram_factor(g, M, w->wv, r->u1, r->r[0], u1t) != 0) return -1;
+    gram_with_query(g, r->g2, N, jk, ik * N, 1, gq, gf, qq - gf[k]);
+    if (gram_factor(g, N, w->wv, r->u2, r->r[1], u2t) != 0) return -1;
+    return 0;
+}
 
 /* Eigenvectors of the symmetric n x n g (destroyed) as sign-aligned transposed
  * factor rows: ut[a, i] = +-v_a[i] for a < rank, aligned with old (n x rank).
@@ -599,8 +690,8 @@ static void gram_with_query(double *g, const double *g0, size_t n, size_t row, s
 static int candidate_update(const mct_recognizer *r, const double *cq, const double *gq, double qq,
                             size_t k, double *u1t, double *u2t, double *pt, double *yk,
                             uscratch *w) {
-    size_t M = r->m, N = r->n, K = r->k, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
-    const double *qk = r->qk + k * r3 * r3, *gf = r->gf + k * K;
+    size_t r3 = r->r[2], R = r3 + 1;
+    const double *qk = r->qk + k * r3 * r3;
     /* T mode: the SVD of [diag(lk, 0); b^T] with b = [Q_k^T c; beta] */
     cblas_dgemv(CblasRowMajor, CblasTrans, (int)r3, (int)r3, 1.0, qk, (int)r3, cq, 1, 0.0, yk, 1);
     yk[r3] = cq[r3];
@@ -616,15 +707,112 @@ static int candidate_update(const mct_recognizer *r, const double *cq, const dou
         double sg = s < 0 ? -1.0 : 1.0;
         for (size_t e = 0; e < R; e++) pt[c * R + e] = sg * v[e];
     }
-    /* modes 1 and 2: the database's Grams with the substituted subject's (action's)
-     * row and column changed by the query's inner products */
-    size_t ik = k / N, jk = k % N;
-    double *g = w->gm;
-    gram_with_query(g, r->g1, M, ik, jk, N, gq, gf, qq - gf[k]);
-    if (gram_factor(g, M, w->wv, r->u1, r1, u1t) != 0) return -1;
-    gram_with_query(g, r->g2, N, jk, ik * N, 1, gq, gf, qq - gf[k]);
-    if (gram_factor(g, N, w->wv, r->u2, r2, u2t) != 0) return -1;
-    return 0;
+    return mode12_factors(r, gq, qq, k, u1t, u2t, w);
+}
+
+/* The downdate route's per-query side: the SVD of the database's T-mode coordinates
+ * with the query appended as a (K+1)-th row, [C0 0; a^T beta] = G diag(s1) F^T, from
+ * the SVD of C0 = Vc diag(sc) Wc^T and one update by the secular equation
+ * ([diag(sc, 0); (Wc^T a, beta)^T] = L1 diag(s1) W1^T, F = diag(Wc, 1) W1,
+ * G = diag(Vc, 1) L1). A candidate deletes the row of its cell k from that matrix
+ * (candidate_downdate), which needs row k of G (ell), the norm of row k of G's
+ * orthogonal complement (u0), and the fibres in the basis F (base = [C0 0] F,
+ * y = F^T cq). nr = R coordinates, or r3 where beta is at rounding level (the query in
+ * span(U3), as always when T < K): then beta is taken as 0, the update is
+ * [diag(sc); (Wc^T a)^T], whose values are at least sc's, and G's complement gains the
+ * update's left null vector (-diag(1/sc) Wc^T a, 1), known entry by entry, so u0
+ * never comes from 1 - |ell|^2. Returns 0 when the query is left to the svd path (a
+ * failed solve, or s1 with a zero, where the inverted downdate would divide by it). */
+typedef struct {
+    size_t nq;
+    double *s1, *f, *base, *y, *ell, *u0;
+    size_t *nr;
+    unsigned char *ok;
+} dprep;
+
+static int prep_query(const mct_recognizer *r, const double *cq, size_t q, const dprep *dp,
+                      uscratch *w) {
+    size_t K = r->k, r3 = r->r[2], R = r3 + 1;
+    double *s1 = dp->s1 + q * R, *f = dp->f + q * R * R, *y = dp->y + q * R;
+    double *base = dp->base + q * K * R, *ell = dp->ell + q * K * R, *u0 = dp->u0 + q * K;
+    double *d = w->dg, *z = w->b, *w1 = w->q2, *l1 = w->l1, c2 = 0;
+    for (size_t e = 0; e < R; e++) c2 += cq[e] * cq[e];
+    int flat = cq[r3] <= 32 * DBL_EPSILON * sqrt(c2);
+    size_t nr = flat ? r3 : R;
+    dp->nr[q] = nr;
+    for (size_t i = 0; i < r3; i++) {
+        double s = 0;
+        for (size_t e = 0; e < r3; e++) s += r->wc[e * r3 + i] * cq[e];
+        z[i] = s;
+        d[i] = r->sc[i];
+    }
+    z[r3] = cq[r3];
+    d[r3] = 0.0;
+    if (mct_rank1_svd_ex(nr, d, z, 1.0, 0, s1, w1, 1, l1, w->work, w->iwork) != 0) return 0;
+    if (!(s1[nr - 1] > 0)) return 0;
+    /* F[:r3, :] = Wc W1[:r3, :] (w1 holds W1's columns as rows), F[r3, :] = W1[r3, :] */
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)r3, (int)nr, (int)r3, 1.0, r->wc,
+                (int)r3, w1, (int)nr, 0.0, f, (int)nr);
+    if (!flat)
+        for (size_t i = 0; i < R; i++) f[r3 * R + i] = w1[i * R + r3];
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)K, (int)nr, (int)r3, 1.0, r->c0,
+                (int)r3, f, (int)nr, 0.0, base, (int)nr);
+    cblas_dgemv(CblasRowMajor, CblasTrans, (int)nr, (int)nr, 1.0, f, (int)nr, cq, 1, 0.0, y, 1);
+    y[r3] = flat ? 0.0 : y[r3];
+    /* ell[k, i] = Vc[k, :] L1[:r3, i]; l1's rows are L1's columns (nr + 1 entries: the
+     * diagonal rows (row r3, d = 0, is zero when nr = R), then the appended row) */
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)K, (int)nr, (int)r3, 1.0, r->vc,
+                (int)r3, l1, (int)(nr + 1), 0.0, ell, (int)nr);
+    if (flat) {
+        double n2 = 1.0;
+        for (size_t i = 0; i < r3; i++) {
+            z[i] = -z[i] / d[i];
+            n2 += z[i] * z[i];
+        }
+        for (size_t k = 0; k < K; k++) {
+            double v = 0;
+            for (size_t i = 0; i < r3; i++) v += r->vc[k * r3 + i] * z[i];
+            u0[k] = sqrt(r->u0[k] * r->u0[k] + v * v / n2);
+        }
+    } else {
+        memcpy(u0, r->u0, K * sizeof(double));
+    }
+    return 1;
+}
+
+/* The downdate route, per problem (query q, cell k): deleting row k of G diag(s1) F^T
+ * leaves the candidate's coordinates C' (K x nr) with C'^T C' = F diag(s1) (I - l l^T)
+ * diag(s1) F^T, l = row k of G, |l|^2 = 1 - u0^2. Its eigenproblem is solved inverted,
+ * as diag(1/s1)^2 + (diag(1/s1) l)(diag(1/s1) l)^T / u0^2 (Sherman-Morrison), an
+ * update whose roots the secular equation gives to full relative accuracy; for u0 = 0
+ * (r3 = K) in the limit u0 -> 0, where the largest root is the deleted dimension.
+ * Deflation is relative to each 1/s1_j: small perturbations of l, not of the spectrum.
+ * The candidate's T-mode basis is [U3, q] F X. */
+static int candidate_downdate(const mct_recognizer *r, const dprep *dp, size_t q,
+                              const double *gq, double qq, size_t k, double *u1t, double *u2t,
+                              double *pt, uscratch *w) {
+    size_t K = r->k, r3 = r->r[2], R = r3 + 1, nr = dp->nr[q];
+    const double *s1 = dp->s1 + q * R, *f = dp->f + q * R * R, *l = dp->ell + q * K * R + k * nr;
+    double *dd = w->dg, *zz = w->b, u0 = dp->u0[q * K + k], nl = 0;
+    for (size_t i = 0; i < nr; i++) nl += l[i] * l[i];
+    double sc = nl > 0 ? sqrt(fmax(0.0, 1.0 - u0 * u0) / nl) : 0.0; /* |l|^2 = 1 - u0^2 */
+    for (size_t i = 0; i < nr; i++) {
+        dd[i] = s1[0] / s1[i];
+        zz[i] = l[i] * sc * dd[i];
+    }
+    double rho = u0 > 0 ? 1.0 / (u0 * u0) : INFINITY;
+    if (mct_rank1_svd_ex(nr, dd, zz, rho, 1, w->lam, w->q2, 1, NULL, w->work, w->iwork) != 0)
+        return -1;
+    /* the c-th largest value is the c-th smallest root; its basis column F x against the
+     * database's e_c: (F x)[c] */
+    for (size_t c = 0; c < r3; c++) {
+        const double *v = w->q2 + (nr - 1 - c) * nr;
+        double s = 0;
+        for (size_t i = 0; i < nr; i++) s += f[c * nr + i] * v[i];
+        double sg = s < 0 ? -1.0 : 1.0;
+        for (size_t e = 0; e < R; e++) pt[c * R + e] = e < nr ? sg * v[e] : 0.0;
+    }
+    return mode12_factors(r, gq, qq, k, u1t, u2t, w);
 }
 
 /* Phases 2 and 3: the cores of P problems and their comparison, batched on the
@@ -708,33 +896,38 @@ cleanup:;
 }
 
 /* The host's version of device_cores for one problem, by OpenBLAS, without forming
- * Y: T1 = U1t x (the K x r3 base as M x N r3), then cell k's row and the R-th
- * coordinate (zero except in row k) as corrections; T2 = T1 x2 U2t; Z = T2 Pt^T.
- * Scratch: t1 (r1 N r3 + r1 N), t2 (r1 r2 r3 + r1 r2), zn (L). Then the comparison. */
-static double host_core(const mct_recognizer *r, const double *base, size_t k, const double *yk,
-                        const double *u1t, const double *u2t, const double *pt, double *t1,
-                        double *t2, double *zn) {
+ * Y: T1 = U1t x (the K x bc base as M x N bc), then cell k's row as a correction;
+ * T2 = T1 x2 U2t; Z = T2 Pt^T. bc = r3 (the bases route and the svd path: the R-th
+ * coordinate is zero except in row k, a correction too) or R (the downdate route).
+ * Scratch: t1 (r1 N R), t2 (r1 r2 R), zn (L). Then the comparison. */
+static double host_core(const mct_recognizer *r, const double *base, size_t bc, size_t k,
+                        const double *yk, const double *u1t, const double *u2t, const double *pt,
+                        double *t1, double *t2, double *zn) {
     size_t M = r->m, N = r->n, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
     size_t ik = k / N, jk = k % N;
-    double *t1x = t1 + r1 * N * r3, *t2x = t2 + r1 * r2 * r3;
-    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r1, (int)(N * r3), (int)M, 1.0,
-                u1t, (int)M, base, (int)(N * r3), 0.0, t1, (int)(N * r3));
-    const double *bk = base + k * r3;
+    int extra = bc == r3;
+    double *t1x = t1 + r1 * N * bc, *t2x = t2 + r1 * r2 * bc;
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r1, (int)(N * bc), (int)M, 1.0,
+                u1t, (int)M, base, (int)(N * bc), 0.0, t1, (int)(N * bc));
+    const double *bk = base + k * bc;
     for (size_t a = 0; a < r1; a++) {
         double u = u1t[a * M + ik];
-        double *row = t1 + (a * N + jk) * r3;
-        for (size_t c = 0; c < r3; c++) row[c] += u * (yk[c] - bk[c]);
-        t1x[a] = u * yk[r3]; /* T1[a, jk, r3]; zero for every other j */
+        double *row = t1 + (a * N + jk) * bc;
+        for (size_t c = 0; c < bc; c++) row[c] += u * (yk[c] - bk[c]);
+        if (extra) t1x[a] = u * yk[r3]; /* T1[a, jk, r3]; zero for every other j */
     }
     for (size_t a = 0; a < r1; a++) {
-        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r2, (int)r3, (int)N, 1.0, u2t,
-                    (int)N, t1 + a * N * r3, (int)r3, 0.0, t2 + a * r2 * r3, (int)r3);
-        for (size_t b = 0; b < r2; b++) t2x[a * r2 + b] = u2t[b * N + jk] * t1x[a];
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r2, (int)bc, (int)N, 1.0, u2t,
+                    (int)N, t1 + a * N * bc, (int)bc, 0.0, t2 + a * r2 * bc, (int)bc);
+        if (extra)
+            for (size_t b = 0; b < r2; b++) t2x[a * r2 + b] = u2t[b * N + jk] * t1x[a];
     }
-    /* Z (r1 r2 x r3) = T2 Pt[:, :r3]^T + t2x Pt[:, r3]^T */
-    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)(r1 * r2), (int)r3, (int)r3, 1.0, t2,
-                (int)r3, pt, (int)R, 0.0, zn, (int)r3);
-    cblas_dger(CblasRowMajor, (int)(r1 * r2), (int)r3, 1.0, t2x, 1, pt + r3, (int)R, zn, (int)r3);
+    /* Z (r1 r2 x r3) = T2 Pt[:, :bc]^T (+ t2x Pt[:, r3]^T) */
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)(r1 * r2), (int)r3, (int)bc, 1.0, t2,
+                (int)bc, pt, (int)R, 0.0, zn, (int)r3);
+    if (extra)
+        cblas_dger(CblasRowMajor, (int)(r1 * r2), (int)r3, 1.0, t2x, 1, pt + r3, (int)R, zn,
+                   (int)r3);
     return compare_host(r, zn);
 }
 
@@ -745,6 +938,7 @@ typedef struct {
     size_t P;
     const double *cq, *gq, *qq;
     double *u1t, *u2t, *pt, *yk, *scores;
+    const dprep *dp; /* the downdate route's per-query data, else NULL */
     atomic_size_t next;
     atomic_int failed;
     double tfac[MCT_MAX_THREADS], tprod[MCT_MAX_THREADS];
@@ -756,6 +950,7 @@ static void batch_worker(void *arg, unsigned tid) {
     size_t M = r->m, N = r->n, K = r->k;
     size_t r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
     int upd = j->upd, host = r->o.products == MCT_PRODUCTS_HOST, ok;
+    const dprep *dp = j->dp; /* only with host products */
     scratch w = {0};
     uscratch u = {0};
     size_t fsz = r1 * M + r2 * N + r3 * R + R;
@@ -763,7 +958,7 @@ static void batch_worker(void *arg, unsigned tid) {
     double *hw = host ? malloc(hsz * sizeof(double)) : NULL;
     double *hf = hw ? hw + (hsz - fsz) : NULL;
     if (upd) {
-        u.b = malloc((4 * R + R * R + M * M + N * N + M + N) * sizeof(double));
+        u.b = malloc((4 * R + R * R + M * M + N * N + M + N + R * (R + 1)) * sizeof(double));
         u.work = malloc(mct_rank1_svd_work(R) * sizeof(double));
         u.iwork = malloc(3 * R * sizeof(size_t));
         ok = u.b && u.work && u.iwork;
@@ -773,8 +968,10 @@ static void batch_worker(void *arg, unsigned tid) {
             u.q2 = u.lam + R;
             u.gm = u.q2 + R * R;
             u.wv = u.gm + (M * M > N * N ? M * M : N * N);
+            u.l1 = u.wv + M + N;
         }
-    } else {
+    }
+    if (!upd || dp) { /* the svd path, also for the downdate route's left-over queries */
         size_t ysz = K * R, usz = K * R + M * M + N * N;
         w.y = malloc(ysz * sizeof(double));
         w.y2 = malloc(ysz * sizeof(double));
@@ -782,7 +979,7 @@ static void batch_worker(void *arg, unsigned tid) {
         w.s = malloc((K + M + N + R) * sizeof(double));
         w.vt = malloc(R * R * sizeof(double));
         w.big = malloc(usz * sizeof(double));
-        ok = w.y && w.y2 && w.u && w.s && w.vt && w.big;
+        ok = (!upd || ok) && w.y && w.y2 && w.u && w.s && w.vt && w.big;
     }
     if (host && !hw) ok = 0;
     if (!ok) atomic_store(&j->failed, 2);
@@ -798,8 +995,18 @@ static void batch_worker(void *arg, unsigned tid) {
             double *f3 = host ? hf + r1 * M + r2 * N : j->pt + o * r3 * R;
             double *fy = host ? f3 + r3 * R : j->yk + o * R;
             int bad;
+            const double *base = upd && !dp ? r->pk + k * K * r3 : r->c0;
+            size_t bc = r3;
             double ta = wall();
-            if (upd) {
+            if (dp && dp->ok[q]) {
+                bad = candidate_downdate(r, dp, q, j->gq + q * K, j->qq[q], k, f1, f2, f3, &u);
+                base = dp->base + q * K * R;
+                bc = dp->nr[q];
+                fy = dp->y + q * R;
+            } else if (dp) {
+                bad = candidate_factors(r, j->cq + q * R, k, f1, f2, f3, &w) != MCT_OK;
+                memcpy(fy, j->cq + q * R, R * sizeof(double));
+            } else if (upd) {
                 bad = candidate_update(r, j->cq + q * R, j->gq + q * K, j->qq[q], k, f1, f2, f3,
                                        fy, &u);
             } else {
@@ -813,9 +1020,8 @@ static void batch_worker(void *arg, unsigned tid) {
                 break;
             }
             if (host) {
-                const double *base = upd ? r->pk + k * K * r3 : r->c0;
                 double *t1 = hw, *t2 = t1 + r1 * N * R, *zn = t2 + r1 * r2 * R;
-                j->scores[p] = host_core(r, base, k, fy, f1, f2, f3, t1, t2, zn);
+                j->scores[p] = host_core(r, base, bc, k, fy, f1, f2, f3, t1, t2, zn);
                 tp += wall() - tb;
             }
         }
@@ -834,6 +1040,40 @@ static void batch_worker(void *arg, unsigned tid) {
     free(w.big);
 }
 
+/* fast_batch's loop over queries for the downdate route's per-query side */
+typedef struct {
+    const mct_recognizer *r;
+    const double *cq;
+    const dprep *dp;
+    atomic_size_t next;
+    atomic_int failed;
+} prep_job;
+
+static void prep_worker(void *arg, unsigned tid) {
+    (void)tid;
+    prep_job *j = arg;
+    size_t R = j->r->r[2] + 1;
+    uscratch u = {0};
+    double *buf = malloc((2 * R + R * R + R * (R + 1) + mct_rank1_svd_work(R)) * sizeof(double));
+    u.iwork = malloc(3 * R * sizeof(size_t));
+    if (!buf || !u.iwork) {
+        atomic_store(&j->failed, 1);
+    } else {
+        u.b = buf;
+        u.dg = u.b + R;
+        u.q2 = u.dg + R;
+        u.l1 = u.q2 + R * R;
+        u.work = u.l1 + R * (R + 1);
+        for (;;) {
+            size_t q = atomic_fetch_add(&j->next, 1);
+            if (q >= j->dp->nq) break;
+            j->dp->ok[q] = (unsigned char)prep_query(j->r, j->cq + q * R, q, j->dp, &u);
+        }
+    }
+    free(buf);
+    free(u.iwork);
+}
+
 static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq, double *scores) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
@@ -843,6 +1083,7 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
     int upd = r->o.path == MCT_PATH_FAST;
     double *cq = malloc(nq * R * sizeof(double)), *qq = malloc(nq * sizeof(double));
     double *gq = upd ? malloc(nq * K * sizeof(double)) : NULL;
+    dprep dp = {0};
     /* the factors of every problem, for the device; host products keep one problem's
      * factors per thread instead (no P-sized arrays, no page faults per batch) */
     int dev = r->o.products == MCT_PRODUCTS_DEVICE;
@@ -855,9 +1096,27 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
     MCT_TRY(project_queries(r, queries, nq, cq, gq, qq));
     double t1 = wall();
     r->timing[0] += t1 - t0;
+    if (upd && r->downdate) {
+        dp.nq = nq;
+        dp.s1 = malloc(nq * R * sizeof(double));
+        dp.f = malloc(nq * R * R * sizeof(double));
+        dp.base = malloc(nq * K * R * sizeof(double));
+        dp.y = malloc(nq * R * sizeof(double));
+        dp.ell = malloc(nq * K * R * sizeof(double));
+        dp.ok = malloc(nq);
+        dp.u0 = malloc(nq * K * sizeof(double));
+        dp.nr = malloc(nq * sizeof(size_t));
+        MCT_CHECK(!dp.s1 || !dp.f || !dp.base || !dp.y || !dp.ell || !dp.ok || !dp.u0 || !dp.nr,
+                  MCT_ERR_NOMEM,
+                  "mct_recognize: malloc for %zu queries' downdate data failed", nq);
+        prep_job pj = {r, cq, &dp, 0, 0};
+        mct_parallel(mct_num_threads(nq), prep_worker, &pj);
+        MCT_CHECK(atomic_load(&pj.failed), MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
+    }
     /* every candidate's factors (and, with host products, its core and score), in
      * parallel over candidates */
-    batch_job job = {r, upd, P, cq, gq, qq, u1t, u2t, pt, yk, scores, 0, 0, {0}, {0}};
+    batch_job job = {r,  upd, P, cq, gq, qq, u1t, u2t, pt, yk, scores, upd && r->downdate ? &dp : NULL,
+                     0,  0,   {0}, {0}};
     mct_parallel(mct_num_threads((P + 3) / 4), batch_worker, &job);
     int failed = atomic_load(&job.failed);
     MCT_CHECK(failed == 2, MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
@@ -876,6 +1135,14 @@ static mct_status fast_batch(mct_recognizer *r, const double *queries, size_t nq
     if (r->o.products == MCT_PRODUCTS_DEVICE)
         MCT_TRY(device_cores(r, upd ? r->pkb : r->c0b, upd, P, yk, u1t, u2t, pt, scores));
 cleanup:
+    free(dp.s1);
+    free(dp.f);
+    free(dp.base);
+    free(dp.y);
+    free(dp.ell);
+    free(dp.ok);
+    free(dp.u0);
+    free(dp.nr);
     free(cq);
     free(qq);
     free(gq);

@@ -7,7 +7,15 @@
  * A graded problem (d over 12 decades) checks the point of the method: every
  * singular value to a few eps of itself (relative), as an SVD gives, not the
  * eps s_1^2 / s_c of an eigensolver on A^T A; and A v_c = s_c u_c with
- * |A v_c| / s_c - 1 below 1e-12 even for the smallest s_c. */
+ * |A v_c| / s_c - 1 below 1e-12 even for the smallest s_c. The left vectors
+ * (mct_rank1_svd_ex's u): A v_c = s_c u_c and orthonormal, for every s_c > 0.
+ *
+ * The downdate (mct_rank1_svd_ex on the inverted problem, as the recognizer's
+ * downdate route calls it): for B = diag(s) Q_{-0}^T, Q with orthonormal columns
+ * ((n + p) x n) and Q_{-0} Q without its row 0 = l^T, the values and vectors of
+ * B B^T = diag(s) (I - l l^T) diag(s) against dgesvd of B, the residual, the
+ * orthogonality, |B^T x_c| / w_c - 1 (relative accuracy, graded spectra to 12
+ * decades), and the exact zero when p = 0 (u0 = 0, rho = infinity). */
 #include "../../lib/internal.h"
 #include "testutil.h"
 
@@ -31,6 +39,36 @@ static void check_case(const char *name, size_t n, const double *d, const double
     free(vt);
     free(s2);
     CHECK(info == 0, "%s: mct_rank1_svd info %d", name, info);
+    /* the left vectors: A v_c = s_c u_c, orthonormal where s_c > 0 */
+    double *ul = malloc(n * (n + 1) * sizeof(double)), *s3 = malloc(n * sizeof(double));
+    double *v3 = malloc(n * n * sizeof(double));
+    CHECK(mct_rank1_svd_ex(n, d, z, 1.0, 0, s3, v3, 0, ul, work, iwork) == 0, "%s: ex", name);
+    {
+        double smax = s3[0] > 0 ? s3[0] : 1.0, lres = 0, lorth = 0;
+        for (size_t c = 0; c < n; c++) {
+            if (!(s3[c] > 1e-13 * smax)) continue;
+            for (size_t i = 0; i <= n; i++) {
+                double av = i < n ? d[i] * v3[i * n + c] : 0.0;
+                if (i == n)
+                    for (size_t j = 0; j < n; j++) av += z[j] * v3[j * n + c];
+                double e = fabs(av - s3[c] * ul[c * (n + 1) + i]);
+                if (e > lres) lres = e;
+            }
+            for (size_t c2 = 0; c2 < n; c2++) {
+                if (!(s3[c2] > 1e-13 * smax)) continue;
+                double o = 0;
+                for (size_t i = 0; i <= n; i++) o += ul[c * (n + 1) + i] * ul[c2 * (n + 1) + i];
+                o -= c == c2;
+                if (fabs(o) > lorth) lorth = fabs(o);
+            }
+        }
+        double ltol = 1e-13 * (double)(n < 10 ? 10 : n);
+        CHECK(lres <= ltol * smax, "%s: A v - s u = %.3g", name, lres / smax);
+        CHECK(lorth <= ltol, "%s: left vectors' orthogonality %.3g", name, lorth);
+    }
+    free(ul);
+    free(s3);
+    free(v3);
     for (size_t i = 0; i < n; i++) {
         a[i * n + i] = d[i];
         a[n * n + i] = z[i];
@@ -88,6 +126,142 @@ static void check_case(const char *name, size_t n, const double *d, const double
     free(superb);
 }
 
+/* Q (rows x n, orthonormal columns) = the first n columns of the Q factor of a random
+ * rows x rows matrix; *u0 = |row 0 of the other columns| */
+static double *random_orthonormal(size_t rows, size_t n, double *u0) {
+    double *a = rand_array(rows * rows), *tau = malloc(rows * sizeof(double));
+    LAPACKE_dgeqrf(LAPACK_ROW_MAJOR, (lapack_int)rows, (lapack_int)rows, a, (lapack_int)rows, tau);
+    LAPACKE_dorgqr(LAPACK_ROW_MAJOR, (lapack_int)rows, (lapack_int)rows, (lapack_int)rows, a,
+                   (lapack_int)rows, tau);
+    double *q = malloc(rows * n * sizeof(double)), s = 0;
+    for (size_t i = 0; i < rows; i++) memcpy(q + i * n, a + i * rows, n * sizeof(double));
+    for (size_t c = n; c < rows; c++) s += a[c] * a[c];
+    *u0 = sqrt(s);
+    free(a);
+    free(tau);
+    return q;
+}
+
+/* s descending, > 0; q (n + p) x n orthonormal columns, u0 the norm of row 0's complement */
+static void check_downdate(const char *name, size_t n, const double *s, const double *q, size_t p,
+                           double u0, double rel_tol) {
+    size_t rows = n + p, m = rows - 1; /* B is n x m */
+    double *dd = malloc(n * sizeof(double)), *zz = malloc(n * sizeof(double));
+    double *tau = malloc(n * sizeof(double)), *x = malloc(n * n * sizeof(double));
+    double *work = malloc(mct_rank1_svd_work(n) * sizeof(double));
+    size_t *iwork = malloc(3 * n * sizeof(size_t));
+    double *b = malloc(n * (m ? m : 1) * sizeof(double)), *sv = calloc(n, sizeof(double));
+    double *superb = malloc(n * sizeof(double)), *w = malloc(n * sizeof(double));
+    for (size_t i = 0; i < n; i++) {
+        dd[i] = s[0] / s[i];
+        zz[i] = q[i] * dd[i]; /* l = row 0 of q */
+    }
+    int info = mct_rank1_svd_ex(n, dd, zz, u0 > 0 ? 1.0 / (u0 * u0) : INFINITY, 1, tau, x, 1,
+                                NULL, work, iwork);
+    CHECK(info == 0, "%s: info %d", name, info);
+    for (size_t c = 0; c < n; c++) w[c] = s[0] / tau[n - 1 - c];
+    for (size_t i = 0; i < n; i++)
+        for (size_t r = 1; r < rows; r++) b[i * m + (r - 1)] = s[i] * q[r * n + i];
+    double *b2 = malloc(n * (m ? m : 1) * sizeof(double));
+    memcpy(b2, b, n * m * sizeof(double));
+    if (m > 0) {
+        lapack_int ok = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'N', (lapack_int)n, (lapack_int)m, b2,
+                                       (lapack_int)m, sv, NULL, 1, NULL, 1, superb);
+        CHECK(ok == 0, "%s: dgesvd", name);
+    }
+    double ev = 0, res = 0, orth = 0, vrel = 0, tol = 1e-13 * (double)(n < 10 ? 10 : n);
+    for (size_t c = 0; c < n; c++) {
+        const double *xc = x + (n - 1 - c) * n;
+        double e = fabs(w[c] - sv[c]) / s[0];
+        if (e > ev) ev = e;
+        if (c) CHECK(w[c] <= w[c - 1] * (1 + 1e-15), "%s: not descending at %zu", name, c);
+        /* B^T x_c (m entries), then B B^T x_c - w_c^2 x_c */
+        double bx2 = 0;
+        double *bt = malloc((m ? m : 1) * sizeof(double));
+        for (size_t r = 0; r < m; r++) {
+            double t = 0;
+            for (size_t i = 0; i < n; i++) t += b[i * m + r] * xc[i];
+            bt[r] = t;
+            bx2 += t * t;
+        }
+        for (size_t i = 0; i < n; i++) {
+            double t = 0;
+            for (size_t r = 0; r < m; r++) t += b[i * m + r] * bt[r];
+            t -= w[c] * w[c] * xc[i];
+            if (fabs(t) > res) res = fabs(t);
+        }
+        free(bt);
+        if (w[c] > 1e-13 * s[0] && rel_tol > 0) {
+            double e2 = fabs(sqrt(bx2) / w[c] - 1.0);
+            if (e2 > vrel) vrel = e2;
+        }
+        for (size_t c2 = 0; c2 < n; c2++) {
+            double o = 0;
+            for (size_t i = 0; i < n; i++) o += xc[i] * x[(n - 1 - c2) * n + i];
+            o -= c == c2;
+            if (fabs(o) > orth) orth = fabs(o);
+        }
+    }
+    CHECK(ev <= tol, "%s: values vs dgesvd %.3g (of s_1)", name, ev);
+    CHECK(res <= tol * s[0] * s[0], "%s: residual %.3g", name, res / (s[0] * s[0]));
+    CHECK(orth <= tol, "%s: orthogonality %.3g", name, orth);
+    if (rel_tol > 0) CHECK(vrel <= rel_tol, "%s: |B^T x_c| / w_c - 1 = %.3g", name, vrel);
+    if (p == 0) CHECK(w[n - 1] <= tol * s[0], "%s: the deleted dimension %.3g", name, w[n - 1]);
+    free(dd);
+    free(zz);
+    free(tau);
+    free(x);
+    free(work);
+    free(iwork);
+    free(b);
+    free(b2);
+    free(sv);
+    free(superb);
+    free(w);
+}
+
+static void downdate_cases(void) {
+    char name[128];
+    const size_t sizes[] = {2, 3, 5, 17, 64};
+    const size_t extra[] = {0, 1, 3};
+    for (size_t a = 0; a < sizeof sizes / sizeof sizes[0]; a++)
+        for (size_t e = 0; e < 3; e++)
+            for (int kind = 0; kind < 4; kind++) {
+                size_t n = sizes[a], p = extra[e];
+                double u0, *q = random_orthonormal(n + p, n, &u0);
+                double *s = malloc(n * sizeof(double));
+                const double dec[4] = {0, 3, 6, 12};
+                for (size_t i = 0; i < n; i++)
+                    s[i] = kind == 0 ? 1.0 + 2.0 * (double)(n - i) / (double)n
+                                     : pow(10.0, -dec[kind] * (double)i / (double)(n - 1));
+                snprintf(name, sizeof name, "downdate n=%zu p=%zu, %s", n, p,
+                         kind == 0 ? "flat" : kind == 1 ? "3 decades" : kind == 2 ? "6 decades"
+                                                                                    : "12 decades");
+                check_downdate(name, n, s, q, p, p ? u0 : 0.0, kind ? 1e-11 : 0);
+                /* deflation: l with zeros (q's row 0 rotated into two columns), and
+                 * equal values */
+                for (size_t i = 0; i < n; i++) s[i] = 3.0 - (double)(i / 2);
+                for (size_t i = 0; i < n; i++)
+                    if (s[i] <= 0) s[i] = 0.5 / (double)(i + 1);
+                snprintf(name, sizeof name, "downdate n=%zu p=%zu, pairs of equal values", n, p);
+                check_downdate(name, n, s, q, p, p ? u0 : 0.0, 0);
+                free(q);
+                free(s);
+            }
+    /* l = e_0 (Q = I): the first direction is deleted exactly */
+    for (size_t n = 2; n <= 17; n += 5) {
+        double *q = calloc(n * n, sizeof(double)), *s = malloc(n * sizeof(double));
+        for (size_t i = 0; i < n; i++) {
+            q[i * n + i] = 1.0;
+            s[i] = (double)(n - i);
+        }
+        snprintf(name, sizeof name, "downdate n=%zu, l = e_0", n);
+        check_downdate(name, n, s, q, 0, 0.0, 1e-12);
+        free(q);
+        free(s);
+    }
+}
+
 int main(void) {
     rng_seed(7);
     const size_t sizes[] = {1, 2, 3, 5, 17, 64, 151};
@@ -132,5 +306,6 @@ int main(void) {
         free(d);
         free(z);
     }
+    downdate_cases();
     return test_report("test_secular");
 }
