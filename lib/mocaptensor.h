@@ -216,9 +216,12 @@ typedef enum mct_criterion {
 } mct_criterion;
 
 typedef enum mct_path {
-    /* exact compression to the (r3 + 1)-dimensional span of U3 and the query, then the
-     * candidates' factors by rank-one eigen-updates of the database's Gram matrices
-     * (O(K^2) each) and their cores batched on the device. The default. */
+    /* exact compression to the (r3 + 1)-dimensional span of U3 and the query; each
+     * candidate's T mode by an SVD update and downdate of the database's coordinates solved
+     * by the secular equation in the singular-value domain (O(K^2) each, no squaring), its
+     * modes 1 and 2 from the M x M and N x N Grams changed in one row, then its core (see
+     * mct_products). Building it costs one SVD of the K x r3 coordinates (host products), or
+     * K of them, O(K^4), with device products (docs/design.md). The default. */
     MCT_PATH_FAST = 0,
     /* a full HOSVD (LAPACK SVD of each unfolding) of every substituted tensor: the reference */
     MCT_PATH_LITERAL = 1,

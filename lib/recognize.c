@@ -478,7 +478,8 @@ static int svd_rank1(size_t n, const double *d, const double *z, double *sigma, 
  * cancels, and loses the small singular values' digits (about eps (s_1/s_c)^2
  * relative) that motion data, with its dominant mean motion, relies on. The
  * fibres in the basis Q_k, C0 Q_k, are what the device multiplies for every
- * candidate of cell k. Memory: K r3 (r3 + K) doubles; past MCT_UPDATE_BYTES (or the
+ * candidate of cell k (the bases route: device products, or MCT_FAST_ROUTE=bases).
+ * Memory: K r3 (r3 + K) doubles; past MCT_UPDATE_BYTES (or the
  * environment's MCT_FAST_MAX_BYTES) the recognizer takes the svd path instead (the same
  * scores, O(K^3) per candidate). */
 #define MCT_UPDATE_BYTES ((size_t)1 << 30)

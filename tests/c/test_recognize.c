@@ -1,4 +1,5 @@
 /* test_recognize.c - the recognizer: fast path == literal path, and its well-definedness. */
+#define _POSIX_C_SOURCE 200809L /* setenv */
 #include "testutil.h"
 
 static mct_context *ctx;
@@ -175,6 +176,48 @@ static void graded(size_t m, size_t n, size_t t, double decades, double tol, con
     free(d);
 }
 
+/* The fast path's two routes on the host (the downdate route, the default, and the bases
+ * route, MCT_FAST_ROUTE=bases) give the same E; the bases route past its memory budget
+ * (MCT_FAST_MAX_BYTES) takes the svd path, the downdate route has no such budget. Also a
+ * query equal to a database fibre plus a multiple of it (beta at rounding level, the
+ * downdate route's r3-coordinate case) on a database with T >= K. */
+static void routes(void) {
+    size_t m = 6, n = 4, t = 60, K = m * n, nq = 3;
+    double *d = rand_array(K * t), *q = rand_array(nq * t);
+    for (size_t s = 0; s < t; s++) q[2 * t + s] = 1.5 * d[5 * t + s] - 0.5 * d[11 * t + s];
+    double *ed = malloc(nq * K * sizeof(double)), *eb = malloc(nq * K * sizeof(double));
+    double *es = malloc(nq * K * sizeof(double)), *el = malloc(nq * K * sizeof(double));
+    double *e2 = malloc(nq * K * sizeof(double));
+    size_t bd[6], bb[6], bs[6], bl[6], b2[6];
+    mct_products saved = g_products;
+    g_products = MCT_PRODUCTS_HOST;
+    scores(d, m, n, t, q, nq, MCT_PATH_LITERAL, MCT_CRITERION_RELATIVE, el, bl);
+    scores(d, m, n, t, q, nq, MCT_PATH_FAST, MCT_CRITERION_RELATIVE, ed, bd);
+    setenv("MCT_FAST_ROUTE", "bases", 1);
+    scores(d, m, n, t, q, nq, MCT_PATH_FAST, MCT_CRITERION_RELATIVE, eb, bb);
+    setenv("MCT_FAST_MAX_BYTES", "1", 1); /* the bases would need K r3 (r3 + K) doubles */
+    scores(d, m, n, t, q, nq, MCT_PATH_FAST, MCT_CRITERION_RELATIVE, es, bs);
+    unsetenv("MCT_FAST_ROUTE");
+    scores(d, m, n, t, q, nq, MCT_PATH_FAST, MCT_CRITERION_RELATIVE, e2, b2);
+    unsetenv("MCT_FAST_MAX_BYTES");
+    g_products = saved;
+    double x1 = entry_rel(ed, el, nq * K), x2 = entry_rel(eb, el, nq * K);
+    double x3 = entry_rel(es, el, nq * K), x4 = entry_rel(e2, ed, nq * K);
+    CHECK(x1 <= 1e-8 && same_best(bd, bl, el, nq, n, K, 1e-8), "downdate vs literal %.3g", x1);
+    CHECK(x2 <= 1e-8 && same_best(bb, bl, el, nq, n, K, 1e-8), "bases vs literal %.3g", x2);
+    CHECK(x3 <= 1e-8 && same_best(bs, bl, el, nq, n, K, 1e-8), "bases over budget %.3g", x3);
+    CHECK(x4 == 0, "the downdate route ignores the bases' budget (%.3g)", x4);
+    printf("routes %-30s downdate %.2e, bases %.2e, bases over budget (svd) %.2e vs literal\n",
+           "6x4x60 (one query in span):", x1, x2, x3);
+    free(d);
+    free(q);
+    free(ed);
+    free(eb);
+    free(es);
+    free(el);
+    free(e2);
+}
+
 int main(void) {
     ctx = test_context();
     rng_seed(99);
@@ -192,6 +235,7 @@ int main(void) {
     self_and_continuity();
     degenerate();
     loso();
+    routes();
     mct_context_destroy(ctx);
     return test_report("test_recognize");
 }
