@@ -10,10 +10,23 @@
  * spins, and indices are handed out one chunk at a time from an atomic counter
  * (dynamic scheduling). MCT_NUM_THREADS caps the thread count; the default is the
  * number of online CPUs.
+ *
+ * OpenBLAS inside the loop: the workers call small LAPACK and BLAS routines. With
+ * OpenBLAS's own thread pool left at its default (one thread per core), every such
+ * call from a worker hands work to that pool as well: the cores are oversubscribed
+ * and OpenBLAS's threads spin between calls. With OpenBLAS at its default, one
+ * query at M=10, N=3, T=18000 took 2.6 ms against 0.9 ms with OPENBLAS_NUM_THREADS=1,
+ * and a batch of 1000 ran at 134 against 1650 queries/s (machine A, 2026-12-15;
+ * with the guard below, 0.9 ms and 1460 queries/s). So while a loop with more than
+ * one worker runs, OpenBLAS is set to one thread and restored after it; a count of
+ * the loops in flight makes this safe when several caller threads run loops at
+ * once (the first sets, the last restores). Calls outside the loops (the pass over
+ * D, a single large product) keep the caller's setting.
  */
 #define _POSIX_C_SOURCE 200809L /* sysconf */
 #include "internal.h"
 
+#include <cblas.h> /* OpenBLAS's cblas.h: openblas_{get,set}_num_threads */
 #include <pthread.h>
 #include <stdlib.h>
 #include <unistd.h>
@@ -43,8 +56,26 @@ static void *start(void *p) {
     return NULL;
 }
 
+static pthread_mutex_t blas_lock = PTHREAD_MUTEX_INITIALIZER;
+static unsigned blas_loops;  /* loops in flight, under blas_lock */
+static int blas_saved = 1;   /* OpenBLAS's thread count before the first of them */
+
+static void blas_single(int enter) {
+    pthread_mutex_lock(&blas_lock);
+    if (enter) {
+        if (blas_loops++ == 0) {
+            blas_saved = openblas_get_num_threads();
+            if (blas_saved > 1) openblas_set_num_threads(1);
+        }
+    } else if (--blas_loops == 0 && blas_saved > 1) {
+        openblas_set_num_threads(blas_saved);
+    }
+    pthread_mutex_unlock(&blas_lock);
+}
+
 void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *arg) {
     if (nthreads > MCT_MAX_THREADS) nthreads = MCT_MAX_THREADS;
+    if (nthreads > 1) blas_single(1);
     pthread_t th[MCT_MAX_THREADS];
     start_arg sa[MCT_MAX_THREADS];
     int made[MCT_MAX_THREADS] = {0};
@@ -60,4 +91,5 @@ void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *
         if (!made[t]) fn(arg, t);
     for (unsigned t = 1; t < nthreads; t++)
         if (made[t]) pthread_join(th[t], NULL);
+    if (nthreads > 1) blas_single(0);
 }

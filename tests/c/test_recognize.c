@@ -2,6 +2,8 @@
 #define _POSIX_C_SOURCE 200809L /* setenv */
 #include "testutil.h"
 
+#include <cblas.h> /* openblas_{get,set}_num_threads */
+
 static mct_context *ctx;
 static mct_products g_products = MCT_PRODUCTS_AUTO;
 
@@ -218,7 +220,41 @@ static void routes(void) {
     free(e2);
 }
 
+/* The candidate loop sets OpenBLAS to one thread while its workers run (parallel.c)
+ * and must give the caller's setting back; the scores do not depend on the threads. */
+static void blas_threads(int blas0) {
+    size_t m = 5, n = 4, t = 40, K = m * n, nq = 2;
+    double *d = rand_array(K * t), *q = rand_array(nq * t);
+    double *e1 = malloc(nq * K * sizeof(double)), *e2 = malloc(nq * K * sizeof(double));
+    size_t b1[4], b2[4];
+    int saved = openblas_get_num_threads();
+    CHECK(saved == blas0, "OpenBLAS threads after the tests above: %d, at start %d", saved, blas0);
+    openblas_set_num_threads(2);
+    setenv("MCT_NUM_THREADS", "1", 1);
+    scores(d, m, n, t, q, nq, MCT_PATH_FAST, MCT_CRITERION_RELATIVE, e1, b1);
+    setenv("MCT_NUM_THREADS", "2", 1);
+    scores(d, m, n, t, q, nq, MCT_PATH_FAST, MCT_CRITERION_RELATIVE, e2, b2);
+    unsetenv("MCT_NUM_THREADS");
+    int after = openblas_get_num_threads();
+    openblas_set_num_threads(saved);
+    CHECK(after == 2, "OpenBLAS threads after a 2-worker recognition: %d, set 2", after);
+    double x = entry_rel(e1, e2, nq * K);
+    /* not bitwise: with one worker OpenBLAS keeps its 2 threads, which changes rounding */
+    CHECK(x <= 1e-12 && !memcmp(b1, b2, sizeof b1), "1 vs 2 workers: scores differ by %.3g",
+          x);
+    printf("blas threads: OpenBLAS at %d after a 2-worker recognition; 1 vs 2 workers %.2e\n",
+           after, x);
+    free(d);
+    free(q);
+    free(e1);
+    free(e2);
+}
+
 int main(void) {
+    /* OpenBLAS at 2 threads from the start whatever OPENBLAS_NUM_THREADS says (the
+     * scripts set 1), so that every loop below runs the guard of parallel.c */
+    openblas_set_num_threads(2);
+    int blas0 = openblas_get_num_threads();
     ctx = test_context();
     rng_seed(99);
     fast_vs_literal(4, 3, 50, 3, 1e-8, "random 4x3x50", NULL);
@@ -236,6 +272,7 @@ int main(void) {
     degenerate();
     loso();
     routes();
+    blas_threads(blas0);
     mct_context_destroy(ctx);
     return test_report("test_recognize");
 }
