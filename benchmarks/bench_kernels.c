@@ -143,7 +143,17 @@ static void run_shape(mct_context *ctx, size_t m, size_t n, size_t t, int reps) 
 }
 
 int main(int argc, char **argv) {
-    int reps = argc > 1 ? atoi(argv[1]) : 5;
+    int reps = 5;
+    if (argc > 1) {
+        char *end;
+        long v = strtol(argv[1], &end, 10);
+        if (argc > 2 || *end || end == argv[1] || v < 1 || v > 1000) {
+            fprintf(stderr, "usage: %s [repetitions, 1..1000; default 5] (got '%s')\n", argv[0],
+                    argv[1]);
+            return 2;
+        }
+        reps = (int)v;
+    }
     mct_context *ctx = NULL;
     char detail[1024];
     if (mct_context_create(NULL, &ctx, detail, sizeof detail) != MCT_OK) {

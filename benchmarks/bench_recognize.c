@@ -87,7 +87,17 @@ static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q
 }
 
 int main(int argc, char **argv) {
-    size_t maxk = argc > 1 ? (size_t)atol(argv[1]) : 300;
+    size_t maxk = 300;
+    if (argc > 1) {
+        char *end;
+        long v = strtol(argv[1], &end, 10);
+        if (argc > 2 || *end || end == argv[1] || v < 30 || v > 100000) {
+            fprintf(stderr, "usage: %s [largest M*N of the growth table, 30..100000; default 300] "
+                            "(got '%s')\n", argv[0], argv[1]);
+            return 2;
+        }
+        maxk = (size_t)v;
+    }
     mct_context *ctx = NULL;
     char detail[512];
     if (mct_context_create(NULL, &ctx, detail, sizeof detail) != MCT_OK) {
