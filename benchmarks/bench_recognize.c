@@ -54,6 +54,40 @@ static double *database(size_t m, size_t n, size_t t, size_t extra) {
 
 static double g_create; /* seconds of the last mct_recognizer_create */
 
+/* fast vs svd path on every cell of one query of a new person, at a size the literal path
+ * cannot reach (the tests check fast and svd against literal where it can) */
+static void agreement(mct_context *ctx, size_t m, size_t n, size_t t) {
+    size_t K = m * n;
+    double *d = database(m, n, t, 1), *e[2], tq[2];
+    size_t b[2][2];
+    for (int p = 0; p < 2; p++) {
+        mct_recognizer_options o = mct_recognizer_options_default();
+        o.path = p ? MCT_PATH_SVD : MCT_PATH_FAST;
+        mct_recognizer *r = NULL;
+        e[p] = malloc(K * sizeof(double));
+        double t0 = now();
+        if (mct_recognizer_create(ctx, d, m, n, t, &o, &r) != MCT_OK ||
+            mct_recognize(r, d + K * t, 1, e[p], b[p]) != MCT_OK) {
+            fprintf(stderr, "agreement: %s\n", mct_context_last_error(ctx));
+            exit(1);
+        }
+        tq[p] = now() - t0;
+        mct_recognizer_destroy(r);
+    }
+    double mx = 0;
+    for (size_t k = 0; k < K; k++) {
+        double x = fabs(e[0][k] - e[1][k]) / fabs(e[1][k]);
+        if (x > mx || x != x) mx = x;
+    }
+    printf("agreement M=%zu N=%zu T=%zu: fast vs svd path max rel diff of E over %zu cells "
+           "%.3g, argmin %s (%zu, %zu); build + query fast %.1f s, svd %.1f s\n",
+           m, n, t, K, mx, b[0][0] == b[1][0] && b[0][1] == b[1][1] ? "equal" : "DIFFERS",
+           b[0][0], b[0][1], tq[0], tq[1]);
+    free(e[0]);
+    free(e[1]);
+    free(d);
+}
+
 static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q, int reps,
                         mct_path path, double phases[4]) {
     double *d = database(m, n, t, q);
@@ -88,12 +122,17 @@ static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q
 
 int main(int argc, char **argv) {
     size_t maxk = 300;
+    int agree = argc > 2 && !strcmp(argv[2], "agree");
     if (argc > 1) {
         char *end;
         long v = strtol(argv[1], &end, 10);
-        if (argc > 2 || *end || end == argv[1] || v < 30 || v > 100000) {
-            fprintf(stderr, "usage: %s [largest M*N of the growth table, 30..100000; default 300] "
-                            "(got '%s')\n", argv[0], argv[1]);
+        if (argc > 3 || (argc == 3 && !agree) || *end || end == argv[1] || v < 30 ||
+            v > 100000) {
+            fprintf(stderr,
+                    "usage: %s [largest M*N of the growth table, 30..100000; default 300] "
+                    "[agree]\n  agree: then fast vs svd path on every cell at that size, "
+                    "T = 1200 (got '%s'%s)\n",
+                    argv[0], argv[1], argc > 2 ? " ..." : "");
             return 2;
         }
         maxk = (size_t)v;
@@ -187,6 +226,12 @@ int main(int argc, char **argv) {
                p < nfit ? "" : "  (not in the fit)");
     printf("  model for M=100 N=10 (K=1000): %.1f s per query\n",
            coef[0] * (double)T * 1000 + coef[1] * 1e9 + coef[2] * 1e12);
+    if (agree) {
+        size_t gm = 10, gn = 3; /* the largest growth size run */
+        for (int g = 0; g < 8; g++)
+            if (ms[g] * ns[g] <= maxk) gm = ms[g], gn = ns[g];
+        agreement(ctx, gm, gn, 1200);
+    }
     mct_context_destroy(ctx);
     return 0;
 }
