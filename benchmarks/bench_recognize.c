@@ -52,7 +52,8 @@ static double *database(size_t m, size_t n, size_t t, size_t extra) {
     return d; /* the last `extra` rows are queries of a new person */
 }
 
-static double g_create; /* seconds of the last mct_recognizer_create */
+static double g_create;   /* seconds of the last mct_recognizer_create */
+static size_t g_rank[3]; /* its core's shape (r1, r2, r3), for the flop counts */
 
 /* fast vs svd path on every cell of one query of a new person, at a size the literal path
  * cannot reach (the tests check fast and svd against literal where it can) */
@@ -100,6 +101,7 @@ static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q
         exit(1);
     }
     g_create = now() - tc;
+    mct_recognizer_ranks(r, g_rank);
     double *e = malloc(q * m * n * sizeof(double)), best = 1e30, before[4], after[4];
     if (m * n <= 300) mct_recognize(r, d + m * n * t, q, e, NULL); /* warm-up: kernel builds */
     mct_recognizer_timings(r, before);
@@ -190,9 +192,14 @@ int main(int argc, char **argv) {
             continue;
         }
         double tq = per_query(ctx, ms[g], ns[g], T, 1, K > 150 ? 1 : 3, MCT_PATH_FAST, ph);
-        printf("  M=%zu N=%zu K=%zu: %.2f ms  [%.2f %.2f %.2f %.2f]  create %.0f ms\n", ms[g],
-               ns[g], K, tq * 1e3, ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3,
-               g_create * 1e3);
+        /* the core products per candidate: 2 (r1^2 r2 + r1 r2^2 + r1 r2 r3) R, R = r3 + 1 */
+        double r1 = (double)g_rank[0], r2 = (double)g_rank[1], r3 = (double)g_rank[2];
+        double pflop = 2 * (r1 * r1 * r2 + r1 * r2 * r2 + r1 * r2 * r3) * (r3 + 1) * (double)K;
+        printf("  M=%zu N=%zu K=%zu: %.2f ms  [%.2f %.2f %.2f %.2f]  create %.0f ms; core "
+               "%zux%zux%zu, products %.3g flop, %.1f GFLOP/s\n",
+               ms[g], ns[g], K, tq * 1e3, ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3,
+               g_create * 1e3, g_rank[0], g_rank[1], g_rank[2], pflop,
+               ph[2] > 0 ? pflop / ph[2] / 1e9 : 0.0);
         xs[npts][0] = (double)T * (double)K;
         xs[npts][1] = pow((double)K, 3);
         xs[npts][2] = pow((double)K, 4);

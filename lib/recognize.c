@@ -540,8 +540,8 @@ static mct_status downdate_setup(mct_recognizer *r) {
     r->u0 = calloc(K, sizeof(double));
     MCT_CHECK(!a || !u || !vt || !superb || !r->vc || !r->sc || !r->wc || !r->u0, MCT_ERR_NOMEM,
               "mct_recognizer_create: malloc for the fast path (K = %zu) failed", K);
-    /* divide and conquer: at K = 1000 this SVD (all of U, for u0) took about 5 s of the
-     * recognizer's 19 s build with dgesvd's QR iteration. dgesdd can fail to converge
+    /* divide and conquer (all of U, for u0): with it the build at M=100, N=10, T=18000 went
+     * from 18.9 s (dgesvd's QR iteration) to 17.5 s (machine A). dgesdd can fail to converge
      * (info > 0) where dgesvd does not; then dgesvd runs on a fresh copy. */
     memcpy(a, r->c0, K * r3 * sizeof(double));
     lapack_int info = LAPACKE_dgesdd(LAPACK_ROW_MAJOR, 'A', (lapack_int)K, (lapack_int)r3, a,
@@ -554,7 +554,8 @@ static mct_status downdate_setup(mct_recognizer *r) {
                               (lapack_int)r3, superb);
     }
     MCT_CHECK(info != 0, MCT_ERR_LAPACK,
-              "mct_recognizer_create: LAPACKE_dgesvd of the database's T-mode coordinates "
+              "mct_recognizer_create: the SVD (LAPACKE_dgesdd, then dgesvd) of the database's "
+              "T-mode coordinates "
               "(%zu x %zu) failed (info %d)",
               K, r3, (int)info);
     for (size_t k = 0; k < K; k++) {

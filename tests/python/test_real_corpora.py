@@ -110,8 +110,8 @@ def _check_fast_equals_literal(D, queries, criterion, tol=1e-8):
 
 # Measured max relative difference, fast vs literal: HDM05 1.5e-12 (relative criterion),
 # 3.6e-14 (frobenius), Bandai 9.7e-14, 6.7e-14 with the per-cell-bases route; 4.0e-12, 3.4e-14,
-# 2.0e-13, 7.1e-14 with the downdate route (the default since 6af521f; 2026-12-15). The best score beats the second best by 0.8 % or more for every query, so
-# 1e-8 cannot flip an argmin.
+# 2.0e-13, 7.1e-14 with the downdate route (the default since 6af521f; 2026-12-15). The best
+# score beats the second best by 0.8 % or more for every query, so 1e-8 cannot flip an argmin.
 @pytest.mark.parametrize("criterion", ["relative", "frobenius"])
 def test_fast_and_literal_agree_on_hdm05(hdm05, criterion):
     D, queries = _fold0(hdm05)
