@@ -36,8 +36,9 @@ add_custom_command(
   DEPENDS ${MCT_KERNEL_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_kernels.cmake
   COMMENT "Embedding OpenCL kernel sources")
 
-set(MCT_SOURCES lib/status.c lib/context.c lib/kernels.c lib/tensor.c lib/linalg.c lib/hosvd.c
-                lib/recognize.c lib/secular.c lib/methods.c lib/parallel.c ${MCT_EMBED_C})
+set(MCT_SOURCES lib/status.c lib/kernels.c lib/context.c lib/tensor.c lib/linalg.c lib/secular.c
+                lib/parallel.c lib/hosvd.c lib/database.c lib/recognize.c lib/recognize_fast.c
+                lib/recognize_batch.c lib/multilinear.c lib/nearest.c lib/loso.c ${MCT_EMBED_C})
 
 add_library(mct_objects OBJECT ${MCT_SOURCES})
 target_include_directories(mct_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)

@@ -9,27 +9,15 @@
 #define _POSIX_C_SOURCE 200809L
 #include "internal.h"
 
-#include <cblas.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <time.h>
+#include "bench_util.h"
 
-static double now(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+#include <cblas.h>
+#include <string.h>
 
 static double *rnd(size_t n) {
     double *a = malloc(n * sizeof(double));
     uint64_t s = 88172645463325252ull;
-    for (size_t k = 0; k < n; k++) {
-        s ^= s << 13;
-        s ^= s >> 7;
-        s ^= s << 17;
-        a[k] = (double)(s >> 11) / 9007199254740992.0 - 0.5;
-    }
+    for (size_t k = 0; k < n; k++) a[k] = xorshift(&s);
     return a;
 }
 
@@ -97,9 +85,10 @@ static void run_shape(mct_context *ctx, size_t m, size_t n, size_t t, int reps) 
                  cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)a, (int)j, (int)i, 1.0,
                              x, (int)i, u, (int)i, 0.0, y, (int)j));
         else
-            BEST(reps, tb, for (size_t s = 0; s < a; s++) cblas_dgemm(
-                               CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)j, (int)b, (int)i,
-                               1.0, u, (int)i, x + s * i * b, (int)b, 0.0, y + s * j * b, (int)b));
+            BEST(reps, tb,
+                 for (size_t s = 0; s < a; s++) cblas_dgemm(
+                     CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)j, (int)b, (int)i, 1.0, u,
+                     (int)i, x + s * i * b, (int)b, 0.0, y + s * j * b, (int)b));
         char what[96];
         snprintf(what, sizeof what, "mode-%zu product (%zu -> %zu rows)", mode, i, j);
         line(what, to, tb, 2.0 * (double)a * j * b * i, 8.0 * ((double)total + (double)a * j * b));
@@ -114,9 +103,10 @@ static void run_shape(mct_context *ctx, size_t m, size_t n, size_t t, int reps) 
             mct_dev_unfolding_gram(ctx, xb, a, i, b, gb);
             clFinish(ctx->queue);
             BEST(reps, to, (mct_dev_unfolding_gram(ctx, xb, a, i, b, gb), clFinish(ctx->queue)));
-            BEST(reps, tb, for (size_t s = 0; s < a; s++) cblas_dsyrk(
-                               CblasRowMajor, CblasUpper, CblasNoTrans, (int)i, (int)b, 1.0,
-                               x + s * i * b, (int)b, s ? 1.0 : 0.0, g, (int)i));
+            BEST(reps, tb,
+                 for (size_t s = 0; s < a; s++)
+                     cblas_dsyrk(CblasRowMajor, CblasUpper, CblasNoTrans, (int)i, (int)b, 1.0,
+                                 x + s * i * b, (int)b, s ? 1.0 : 0.0, g, (int)i));
             snprintf(what, sizeof what, "mode-%zu unfolding Gram (%zu x %zu)", mode, i, i);
             line(what, to, tb, (double)a * i * i * b, 8.0 * (double)total);
             clReleaseMemObject(gb);
@@ -128,7 +118,8 @@ static void run_shape(mct_context *ctx, size_t m, size_t n, size_t t, int reps) 
             mct_dev_contract_nt(ctx, xb, f, 0, xb, f, 0, i, 1, 1, gb, f);
             clFinish(ctx->queue);
             BEST(reps, to,
-                 (mct_dev_contract_nt(ctx, xb, f, 0, xb, f, 0, i, 1, 1, gb, f), clFinish(ctx->queue)));
+                 (mct_dev_contract_nt(ctx, xb, f, 0, xb, f, 0, i, 1, 1, gb, f),
+                  clFinish(ctx->queue)));
             BEST(reps, tb,
                  cblas_dsyrk(CblasRowMajor, CblasUpper, CblasNoTrans, (int)f, (int)i, 1.0, x,
                              (int)i, 0.0, g, (int)f));
@@ -143,30 +134,20 @@ static void run_shape(mct_context *ctx, size_t m, size_t n, size_t t, int reps) 
 }
 
 int main(int argc, char **argv) {
-    int reps = 5;
-    if (argc > 1) {
-        char *end;
-        long v = strtol(argv[1], &end, 10);
-        if (argc > 2 || *end || end == argv[1] || v < 1 || v > 1000) {
-            fprintf(stderr, "usage: %s [repetitions, 1..1000; default 5] (got '%s')\n", argv[0],
-                    argv[1]);
-            return 2;
-        }
-        reps = (int)v;
+    long reps = 5;
+    if (argc > 1 && (argc > 2 || !parse_count(argv[1], 1, 1000, &reps))) {
+        fprintf(stderr, "usage: %s [repetitions, 1..1000; default 5] (got '%s')\n", argv[0],
+                argv[1]);
+        return 2;
     }
-    mct_context *ctx = NULL;
-    char detail[1024];
-    if (mct_context_create(NULL, &ctx, detail, sizeof detail) != MCT_OK) {
-        fprintf(stderr, "no context: %s\n", detail);
-        return 1;
-    }
+    mct_context *ctx = bench_context();
     mct_device_info info;
     mct_context_device_info(ctx, &info);
     printf("device: %s / %s / %s, %u compute units\n", info.platform, info.device, info.version,
            info.compute_units);
     machine();
-    run_shape(ctx, 10, 3, 18000, reps);
-    run_shape(ctx, 100, 20, 18000, reps);
+    run_shape(ctx, 10, 3, 18000, (int)reps);
+    run_shape(ctx, 100, 20, 18000, (int)reps);
     mct_context_destroy(ctx);
     return 0;
 }

@@ -9,28 +9,13 @@
  * LAPACK SVDs per candidate, O(K^3) each on the host) runs beside it at two sizes.
  */
 #define _POSIX_C_SOURCE 200809L
-#include "mocaptensor.h"
+#include "bench_util.h"
 
 #include <math.h>
-#include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
-#include <time.h>
-
-static double now(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static uint64_t g_s = 0x12345678abcdefull;
-static double urand(void) {
-    g_s ^= g_s << 13;
-    g_s ^= g_s >> 7;
-    g_s ^= g_s << 17;
-    return (double)(g_s >> 11) / 9007199254740992.0 - 0.5;
-}
+static double urand(void) { return xorshift(&g_s); }
 
 /* smooth per-person and per-action signals plus noise (like benchmarks/peers.py) */
 static double *database(size_t m, size_t n, size_t t, size_t extra) {
@@ -52,7 +37,7 @@ static double *database(size_t m, size_t n, size_t t, size_t extra) {
     return d; /* the last `extra` rows are queries of a new person */
 }
 
-static double g_create;   /* seconds of the last mct_recognizer_create */
+static double g_create;  /* seconds of the last mct_recognizer_create */
 static size_t g_rank[3]; /* its core's shape (r1, r2, r3), for the flop counts */
 
 /* fast vs svd path on every cell of one query of a new person, at a size the literal path
@@ -82,8 +67,8 @@ static void agreement(mct_context *ctx, size_t m, size_t n, size_t t) {
     }
     printf("agreement M=%zu N=%zu T=%zu: fast vs svd path max rel diff of E over %zu cells "
            "%.3g, argmin %s (%zu, %zu); build + query fast %.1f s, svd %.1f s\n",
-           m, n, t, K, mx, b[0][0] == b[1][0] && b[0][1] == b[1][1] ? "equal" : "DIFFERS",
-           b[0][0], b[0][1], tq[0], tq[1]);
+           m, n, t, K, mx, b[0][0] == b[1][0] && b[0][1] == b[1][1] ? "equal" : "DIFFERS", b[0][0],
+           b[0][1], tq[0], tq[1]);
     free(e[0]);
     free(e[1]);
     free(d);
@@ -122,36 +107,11 @@ static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q
     return best / (double)q;
 }
 
-int main(int argc, char **argv) {
-    size_t maxk = 300;
-    int agree = argc > 2 && !strcmp(argv[2], "agree");
-    if (argc > 1) {
-        char *end;
-        long v = strtol(argv[1], &end, 10);
-        if (argc > 3 || (argc == 3 && !agree) || *end || end == argv[1] || v < 30 ||
-            v > 100000) {
-            fprintf(stderr,
-                    "usage: %s [largest M*N of the growth table, 30..100000; default 300] "
-                    "[agree]\n  agree: then fast vs svd path on every cell at that size, "
-                    "T = 1200 (got '%s'%s)\n",
-                    argv[0], argv[1], argc > 2 ? " ..." : "");
-            return 2;
-        }
-        maxk = (size_t)v;
-    }
-    mct_context *ctx = NULL;
-    char detail[512];
-    if (mct_context_create(NULL, &ctx, detail, sizeof detail) != MCT_OK) {
-        fprintf(stderr, "%s\n", detail);
-        return 1;
-    }
-    mct_device_info info;
-    mct_context_device_info(ctx, &info);
-    printf("device: %s / %s\n", info.platform, info.device);
+/* one query per call and the svd path beside it, at M x N = 10 x 3 and 30 x 5; then a batch
+ * of 1000 queries, phase by phase */
+static void per_query_table(mct_context *ctx, size_t T) {
     double ph[4];
-    const char *names[4] = {"pass over D", "candidate SVD updates", "core products",
-                            "comparison"};
-    size_t T = 18000;
+    const char *names[4] = {"pass over D", "candidate SVD updates", "core products", "comparison"};
     for (int sz = 0; sz < 2; sz++) {
         size_t m = sz ? 30 : 10, n = sz ? 5 : 3;
         int reps = sz ? 5 : 20;
@@ -160,16 +120,19 @@ int main(int argc, char **argv) {
                " phases [pass, updates, products, compare] %.3f %.3f %.3f %.3f ms\n",
                m, n, T, tf * 1e3, cf * 1e3, ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3);
         double ts = per_query(ctx, m, n, T, 1, sz ? 2 : 5, MCT_PATH_SVD, ph);
-        printf("M=%zu N=%zu T=%zu svd:  %.3f ms per query (create %.1f ms); fast/svd %.3f\n", m,
-               n, T, ts * 1e3, g_create * 1e3, tf / ts);
+        printf("M=%zu N=%zu T=%zu svd:  %.3f ms per query (create %.1f ms); fast/svd %.3f\n", m, n,
+               T, ts * 1e3, g_create * 1e3, tf / ts);
     }
     double tb = per_query(ctx, 10, 3, T, 1000, 2, MCT_PATH_FAST, ph);
     double tot = ph[0] + ph[1] + ph[2] + ph[3];
     printf("batch of 1000 queries, M=10 N=3 T=%zu: %.1f queries/s; per batch:", T, 1.0 / tb);
     for (int p = 0; p < 4; p++) printf(" %s %.1f%%,", names[p], 100 * ph[p] / tot);
     printf(" (%.3f s of %.3f s timed)\n", tot, tb * 1000);
+}
 
-    /* growth in T at K = 30: only the pass over D should grow (a T K) */
+/* growth in T at K = 30: only the pass over D should grow (a T K) */
+static void growth_in_t(mct_context *ctx) {
+    double ph[4];
     printf("growth in T (M=10 N=3): T, ms/query, pass ms\n");
     const size_t Ts[] = {2000, 18000, 72000};
     for (int g = 0; g < 3; g++) {
@@ -177,49 +140,26 @@ int main(int argc, char **argv) {
         printf("  T=%zu: %.3f ms  pass %.3f ms  (rest %.3f ms)\n", Ts[g], tq * 1e3, ph[0] * 1e3,
                (ph[1] + ph[2] + ph[3]) * 1e3);
     }
+}
 
-    /* growth in K = M*N at fixed T, and the cost model */
-    size_t ms[] = {10, 20, 20, 30, 40, 50, 60, 100}, ns[] = {3, 3, 5, 5, 5, 5, 5, 10};
-    double xs[8][3], ys[8], phase_at[8][3];
-    int npts = 0, nfit = 0; /* the model is fitted on K <= 300 only, and tested beyond */
-    printf("growth (T=%zu): K, ms/query, phases [pass, updates, products, compare] ms, create\n",
-           T);
-    for (int g = 0; g < 8; g++) {
-        size_t K = ms[g] * ns[g];
-        if (K > maxk) {
-            printf("  M=%zu N=%zu (K=%zu): skipped (above max_K=%zu; the model predicts below)\n",
-                   ms[g], ns[g], K, maxk);
-            continue;
-        }
-        double tq = per_query(ctx, ms[g], ns[g], T, 1, K > 150 ? 1 : 3, MCT_PATH_FAST, ph);
-        /* the core products per candidate: 2 (r1^2 r2 + r1 r2^2 + r1 r2 r3) R, R = r3 + 1 */
-        double r1 = (double)g_rank[0], r2 = (double)g_rank[1], r3 = (double)g_rank[2];
-        double pflop = 2 * (r1 * r1 * r2 + r1 * r2 * r2 + r1 * r2 * r3) * (r3 + 1) * (double)K;
-        printf("  M=%zu N=%zu K=%zu: %.2f ms  [%.2f %.2f %.2f %.2f]  create %.0f ms; core "
-               "%zux%zux%zu, products %.3g flop, %.1f GFLOP/s\n",
-               ms[g], ns[g], K, tq * 1e3, ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3,
-               g_create * 1e3, g_rank[0], g_rank[1], g_rank[2], pflop,
-               ph[2] > 0 ? pflop / ph[2] / 1e9 : 0.0);
-        xs[npts][0] = (double)T * (double)K;
-        xs[npts][1] = pow((double)K, 3);
-        xs[npts][2] = pow((double)K, 4);
-        phase_at[npts][0] = ph[0];
-        phase_at[npts][1] = ph[1];
-        phase_at[npts][2] = ph[2] + ph[3];
-        ys[npts++] = tq;
-        if (K <= 300) nfit = npts;
-    }
-    /* The model, one term per phase (each fitted on its own phase by least squares weighted
-     * by 1/t, so relative error counts): pass = a T K, updates = b K^3, products = c K^4.
-     * (One fit of all three terms to the totals is ill-posed here: K^3 and K^4 are nearly
-     * collinear over K = 30..300, and it returned a negative c.) */
+/* The growth table's sizes: M, N; K = M N */
+static const size_t g_ms[8] = {10, 20, 20, 30, 40, 50, 60, 100},
+                    g_ns[8] = {3, 3, 5, 5, 5, 5, 5, 10};
+
+/* The cost model, one term per phase (each fitted on its own phase by least squares weighted
+ * by 1/t, so relative error counts): pass = a T K, updates = b K^3, products = c K^4.
+ * (One fit of all three terms to the totals is ill-posed here: K^3 and K^4 are nearly
+ * collinear over K = 30..300, and it returned a negative c.) xs: the terms' variables at
+ * every point, phase_at: the phases; the first nfit points are fitted. */
+static void cost_model(size_t T, double xs[][3], const double *ys, double phase_at[][3], int npts,
+                       int nfit) {
     double coef[3] = {0};
     for (int term = 0; term < 3; term++) {
         double num = 0, den = 0;
         for (int p = 0; p < nfit; p++) {
             double y = phase_at[p][term], x = xs[p][term];
             if (y <= 0) continue;
-            num += x / y;     /* sum (x/y) * (y/y) */
+            num += x / y; /* sum (x/y) * (y/y) */
             den += x * x / (y * y);
         }
         coef[term] = den > 0 ? num / den : 0;
@@ -233,10 +173,66 @@ int main(int argc, char **argv) {
                p < nfit ? "" : "  (not in the fit)");
     printf("  model for M=100 N=10 (K=1000): %.1f s per query\n",
            coef[0] * (double)T * 1000 + coef[1] * 1e9 + coef[2] * 1e12);
+}
+
+/* growth in K = M*N at fixed T, up to maxk, and the cost model */
+static void growth_in_k(mct_context *ctx, size_t T, size_t maxk) {
+    double ph[4], xs[8][3], ys[8], phase_at[8][3];
+    int npts = 0, nfit = 0; /* the model is fitted on K <= 300 only, and tested beyond */
+    printf("growth (T=%zu): K, ms/query, phases [pass, updates, products, compare] ms, create\n",
+           T);
+    for (int g = 0; g < 8; g++) {
+        size_t K = g_ms[g] * g_ns[g];
+        if (K > maxk) {
+            printf("  M=%zu N=%zu (K=%zu): skipped (above max_K=%zu; the model predicts below)\n",
+                   g_ms[g], g_ns[g], K, maxk);
+            continue;
+        }
+        double tq = per_query(ctx, g_ms[g], g_ns[g], T, 1, K > 150 ? 1 : 3, MCT_PATH_FAST, ph);
+        /* the core products per candidate: 2 (r1^2 r2 + r1 r2^2 + r1 r2 r3) R, R = r3 + 1 */
+        double r1 = (double)g_rank[0], r2 = (double)g_rank[1], r3 = (double)g_rank[2];
+        double pflop = 2 * (r1 * r1 * r2 + r1 * r2 * r2 + r1 * r2 * r3) * (r3 + 1) * (double)K;
+        printf("  M=%zu N=%zu K=%zu: %.2f ms  [%.2f %.2f %.2f %.2f]  create %.0f ms; core "
+               "%zux%zux%zu, products %.3g flop, %.1f GFLOP/s\n",
+               g_ms[g], g_ns[g], K, tq * 1e3, ph[0] * 1e3, ph[1] * 1e3, ph[2] * 1e3, ph[3] * 1e3,
+               g_create * 1e3, g_rank[0], g_rank[1], g_rank[2], pflop,
+               ph[2] > 0 ? pflop / ph[2] / 1e9 : 0.0);
+        xs[npts][0] = (double)T * (double)K;
+        xs[npts][1] = pow((double)K, 3);
+        xs[npts][2] = pow((double)K, 4);
+        phase_at[npts][0] = ph[0];
+        phase_at[npts][1] = ph[1];
+        phase_at[npts][2] = ph[2] + ph[3];
+        ys[npts++] = tq;
+        if (K <= 300) nfit = npts;
+    }
+    cost_model(T, xs, ys, phase_at, npts, nfit);
+}
+
+int main(int argc, char **argv) {
+    long maxk = 300;
+    int agree = argc > 2 && !strcmp(argv[2], "agree");
+    if (argc > 1 &&
+        (argc > 3 || (argc == 3 && !agree) || !parse_count(argv[1], 30, 100000, &maxk))) {
+        fprintf(stderr,
+                "usage: %s [largest M*N of the growth table, 30..100000; default 300] "
+                "[agree]\n  agree: then fast vs svd path on every cell at that size, "
+                "T = 1200 (got '%s'%s)\n",
+                argv[0], argv[1], argc > 2 ? " ..." : "");
+        return 2;
+    }
+    mct_context *ctx = bench_context();
+    mct_device_info info;
+    mct_context_device_info(ctx, &info);
+    printf("device: %s / %s\n", info.platform, info.device);
+    size_t T = 18000;
+    per_query_table(ctx, T);
+    growth_in_t(ctx);
+    growth_in_k(ctx, T, (size_t)maxk);
     if (agree) {
         size_t gm = 10, gn = 3; /* the largest growth size run */
         for (int g = 0; g < 8; g++)
-            if (ms[g] * ns[g] <= maxk) gm = ms[g], gn = ns[g];
+            if (g_ms[g] * g_ns[g] <= (size_t)maxk) gm = g_ms[g], gn = g_ns[g];
         agreement(ctx, gm, gn, 1200);
     }
     mct_context_destroy(ctx);

@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 import mocaptensor as mt
+from mocaptensor.options import CRITERIA, PATHS
 
 _HERE = pathlib.Path(__file__).resolve().parent
 _spec = importlib.util.spec_from_file_location("peers", _HERE / "peers.py")
@@ -43,7 +44,7 @@ def case(M, N, T, peer_reps, ours_reps):
     # recognition_scores decomposes the database on every call, as the peers do
     t_ours, e_ours = best_of(lambda: mt.recognition_scores(D, q), ours_reps)
     # the recognizer built once, then one query per call (the intended use)
-    rec = mt._core.Recognizer(D, "relative", "fast", 1e-12, 1e-10, None)
+    rec = mt._core.Recognizer(D, CRITERIA["relative"], PATHS["fast"], 1e-12, 1e-10, None)
     t_reuse, _ = best_of(lambda: rec.recognize(q[None, :]), ours_reps)
     t_tl, e_tl = best_of(lambda: peers.tensorly_recognition_scores(D, q), peer_reps)
     t_np, e_np = best_of(lambda: peers.numpy_recognition_scores(D, q), peer_reps)

@@ -19,8 +19,8 @@ import sys
 import time
 
 import mocaptensor as mt
-from mocaptensor.cli import wilson_interval
 from mocaptensor.features import FeatureNormalizer, FeatureSpec
+from mocaptensor.recognition.statistics import wilson_interval
 
 name = sys.argv[1]
 if mt.corpus.data_root() is None:

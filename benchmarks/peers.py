@@ -3,7 +3,7 @@
 * :func:`tensorly_recognition_scores`: the paper's algorithm as a user would
   first write it with TensorLy (``tensorly.unfold``, one NumPy SVD per
   unfolding, ``tensorly.tenalg.multi_mode_dot``), with the same ranks, sign
-  alignment and criteria as :func:`mocaptensor.reference.recognition_scores`.
+  alignment and criteria as :func:`mocaptensor.testing.reference.recognition_scores`.
 * :func:`numpy_recognition_scores`: the plain NumPy reference itself.
 * :func:`make_database`: a synthetic but realistic motion database.
 
@@ -24,7 +24,11 @@ from tensorly.tenalg import multi_mode_dot
 __all__ = ["make_database", "numpy_recognition_scores", "tensorly_recognition_scores"]
 
 _REFERENCE_PATH = (
-    pathlib.Path(__file__).resolve().parent.parent / "python" / "mocaptensor" / "reference.py"
+    pathlib.Path(__file__).resolve().parent.parent
+    / "python"
+    / "mocaptensor"
+    / "testing"
+    / "reference.py"
 )
 
 
@@ -61,7 +65,7 @@ def tensorly_recognition_scores(D, query, criterion="relative", floor=1e-12, ran
     criterion : {"relative", "frobenius"}, optional
     floor : float, optional
     rank_tol : float, optional
-        As in :func:`mocaptensor.reference.recognition_scores`.
+        As in :func:`mocaptensor.testing.reference.recognition_scores`.
 
     Returns
     -------

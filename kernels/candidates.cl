@@ -33,8 +33,8 @@ __kernel void candidates_mode1(__global const real *B, __global const real *Yk,
 }
 
 /* T2[p, a, b, c] = sum_j U2t[p, b, j] T1[p, a, j, c]; range (R, r1*r2, P) */
-__kernel void candidates_mode2(__global const real *T1, __global const real *U2t,
-                               __global real *T2, idx_t N, idx_t R, idx_t r1, idx_t r2, idx_t P) {
+__kernel void candidates_mode2(__global const real *T1, __global const real *U2t, __global real *T2,
+                               idx_t N, idx_t R, idx_t r1, idx_t r2, idx_t P) {
     idx_t c = get_global_id(0), ab = get_global_id(1), p = get_global_id(2);
     if (c >= R || ab >= r1 * r2 || p >= P) return;
     idx_t a = ab / r2, b = ab % r2;

@@ -32,8 +32,8 @@
  * (I x 16) is read from memory once and from cache for every other j-tile.
  * (With j-tiles in separate work-groups, X was streamed J/NN_TJ times and the
  * 100 x 20 x 18000 mode-0 product ran 7x slower than OpenBLAS.) */
-__kernel void contract_nn(__global const real *X, __global const real *U, __global real *Y,
-                          idx_t A, idx_t I, idx_t B, idx_t J) {
+__kernel void contract_nn(__global const real *X, __global const real *U, __global real *Y, idx_t A,
+                          idx_t I, idx_t B, idx_t J) {
     idx_t j0 = get_global_id(0) * NN_TJ, b0 = get_global_id(1) * 16, a = get_global_id(2);
     if (b0 >= B || j0 >= J || a >= A) return;
     __global const real *x = X + a * I * B;

@@ -1,45 +1,10 @@
-/* context.c - OpenCL platform and device choice, queue, last error. */
+/* context.c - OpenCL platform and device choice, device info, the context and its queue. */
 #include "internal.h"
 
 #include <ctype.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-const char *mct_cl_error_name(cl_int code) {
-    switch (code) {
-#define E(x)                                                                                       \
-    case x: return #x;
-        E(CL_DEVICE_NOT_FOUND) E(CL_DEVICE_NOT_AVAILABLE) E(CL_COMPILER_NOT_AVAILABLE)
-        E(CL_MEM_OBJECT_ALLOCATION_FAILURE) E(CL_OUT_OF_RESOURCES) E(CL_OUT_OF_HOST_MEMORY)
-        E(CL_BUILD_PROGRAM_FAILURE) E(CL_INVALID_VALUE) E(CL_INVALID_PLATFORM) E(CL_INVALID_DEVICE)
-        E(CL_INVALID_CONTEXT) E(CL_INVALID_COMMAND_QUEUE) E(CL_INVALID_MEM_OBJECT)
-        E(CL_INVALID_BUILD_OPTIONS) E(CL_INVALID_PROGRAM) E(CL_INVALID_PROGRAM_EXECUTABLE)
-        E(CL_INVALID_KERNEL_NAME) E(CL_INVALID_KERNEL) E(CL_INVALID_ARG_INDEX)
-        E(CL_INVALID_ARG_VALUE) E(CL_INVALID_ARG_SIZE) E(CL_INVALID_KERNEL_ARGS)
-        E(CL_INVALID_WORK_DIMENSION) E(CL_INVALID_WORK_GROUP_SIZE) E(CL_INVALID_WORK_ITEM_SIZE)
-        E(CL_INVALID_GLOBAL_OFFSET) E(CL_INVALID_BUFFER_SIZE) E(CL_INVALID_GLOBAL_WORK_SIZE)
-#undef E
-    case -1001: return "CL_PLATFORM_NOT_FOUND_KHR"; /* cl_khr_icd, from the ICD loader */
-    default: return "unknown OpenCL error";
-    }
-}
-
-mct_status mct_fail(mct_context *ctx, mct_status status, const char *fmt, ...) {
-    if (ctx) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(ctx->err, sizeof ctx->err, fmt, ap);
-        va_end(ap);
-    }
-    return status;
-}
-
-void mct_clear_error(mct_context *ctx) {
-    if (ctx) ctx->err[0] = '\0';
-}
-
-const char *mct_context_last_error(const mct_context *ctx) { return ctx ? ctx->err : ""; }
 
 mct_context_options mct_context_options_default(void) {
     mct_context_options o = {NULL, NULL, NULL};
@@ -52,7 +17,8 @@ static int contains_ci(const char *hay, const char *needle) {
     size_t n = strlen(needle);
     for (; *hay; hay++) {
         size_t k = 0;
-        while (k < n && hay[k] && tolower((unsigned char)hay[k]) == tolower((unsigned char)needle[k]))
+        while (k < n && hay[k] &&
+               tolower((unsigned char)hay[k]) == tolower((unsigned char)needle[k]))
             k++;
         if (k == n) return 1;
     }
@@ -89,19 +55,30 @@ static int has_fp64(cl_device_id d) {
 #define MCT_MAX_PLATFORMS 16
 #define MCT_MAX_DEVICES 64
 
+/* The installed platforms (at most MCT_MAX_PLATFORMS) into plats; *rc the OpenCL status. */
+static cl_uint platform_ids(cl_platform_id *plats, cl_int *rc) {
+    cl_uint np = 0;
+    *rc = clGetPlatformIDs(MCT_MAX_PLATFORMS, plats, &np);
+    if (*rc != CL_SUCCESS) return 0;
+    return np > MCT_MAX_PLATFORMS ? MCT_MAX_PLATFORMS : np;
+}
+
+/* Every device of platform p (at most MCT_MAX_DEVICES) into devs; 0 when it has none. */
+static cl_uint device_ids(cl_platform_id p, cl_device_id *devs) {
+    cl_uint nd = 0;
+    if (clGetDeviceIDs(p, CL_DEVICE_TYPE_ALL, MCT_MAX_DEVICES, devs, &nd) != CL_SUCCESS) return 0;
+    return nd > MCT_MAX_DEVICES ? MCT_MAX_DEVICES : nd;
+}
+
 mct_status mct_list_devices(mct_device_info *infos, size_t cap, size_t *count) {
     if (!count || (cap > 0 && !infos)) return MCT_ERR_INVALID_ARG;
     cl_platform_id plats[MCT_MAX_PLATFORMS];
-    cl_uint np = 0;
+    cl_int rc;
     *count = 0;
-    if (clGetPlatformIDs(MCT_MAX_PLATFORMS, plats, &np) != CL_SUCCESS) return MCT_OK; /* none */
-    if (np > MCT_MAX_PLATFORMS) np = MCT_MAX_PLATFORMS;
+    cl_uint np = platform_ids(plats, &rc); /* none: an empty list */
     for (cl_uint p = 0; p < np; p++) {
         cl_device_id devs[MCT_MAX_DEVICES];
-        cl_uint nd = 0;
-        if (clGetDeviceIDs(plats[p], CL_DEVICE_TYPE_ALL, MCT_MAX_DEVICES, devs, &nd) != CL_SUCCESS)
-            continue;
-        if (nd > MCT_MAX_DEVICES) nd = MCT_MAX_DEVICES;
+        cl_uint nd = device_ids(plats[p], devs);
         for (cl_uint d = 0; d < nd; d++) {
             if (*count < cap) fill_info(plats[p], devs[d], &infos[*count]);
             (*count)++;
@@ -114,46 +91,38 @@ static void set_detail(char *detail, size_t size, const char *msg) {
     if (detail && size) snprintf(detail, size, "%s", msg);
 }
 
-mct_status mct_context_create(const mct_context_options *opts, mct_context **out, char *detail,
-                              size_t detail_size) {
-    if (!out) {
-        set_detail(detail, detail_size, "mct_context_create: out is NULL");
-        return MCT_ERR_INVALID_ARG;
-    }
-    *out = NULL;
-    mct_context *ctx = calloc(1, sizeof *ctx);
-    if (!ctx) {
-        set_detail(detail, detail_size, "mct_context_create: calloc failed");
-        return MCT_ERR_NOMEM;
-    }
-    mct_status st = MCT_OK;
-
-    /* The request: options first, then MCT_DEVICE ("platform:device" or "device"). */
-    char want_plat[256] = "", want_dev[256] = "";
+/* The request: options first, then MCT_DEVICE ("platform:device" or "device"). */
+static const char *device_request(const mct_context_options *opts, char *plat, char *dev,
+                                  size_t size) {
     const char *env = getenv("MCT_DEVICE");
+    plat[0] = dev[0] = '\0';
     if (opts && ((opts->platform && *opts->platform) || (opts->device && *opts->device))) {
-        snprintf(want_plat, sizeof want_plat, "%s", opts->platform ? opts->platform : "");
-        snprintf(want_dev, sizeof want_dev, "%s", opts->device ? opts->device : "");
+        snprintf(plat, size, "%s", opts->platform ? opts->platform : "");
+        snprintf(dev, size, "%s", opts->device ? opts->device : "");
     } else if (env && *env) {
         const char *colon = strchr(env, ':');
         if (colon) {
-            snprintf(want_plat, sizeof want_plat, "%.*s", (int)(colon - env), env);
-            snprintf(want_dev, sizeof want_dev, "%s", colon + 1);
+            snprintf(plat, size, "%.*s", (int)(colon - env), env);
+            snprintf(dev, size, "%s", colon + 1);
         } else {
-            snprintf(want_dev, sizeof want_dev, "%s", env);
+            snprintf(dev, size, "%s", env);
         }
     }
-    const char *kdir = opts && opts->kernel_dir ? opts->kernel_dir : getenv("MCT_KERNEL_DIR");
-    if (kdir && *kdir) snprintf(ctx->kernel_dir, sizeof ctx->kernel_dir, "%s", kdir);
+    return env;
+}
 
+/* The first device with fp64 whose platform and device names contain want_plat and want_dev
+ * into ctx->platform and ctx->device; the error says why there is none. */
+static mct_status choose_device(mct_context *ctx, const char *want_plat, const char *want_dev,
+                                const char *env) {
+    mct_status st = MCT_OK;
     cl_platform_id plats[MCT_MAX_PLATFORMS];
-    cl_uint np = 0;
-    cl_int rc = clGetPlatformIDs(MCT_MAX_PLATFORMS, plats, &np);
-    MCT_CHECK(rc != CL_SUCCESS || np == 0, MCT_ERR_NO_DEVICE,
+    cl_int rc;
+    cl_uint np = platform_ids(plats, &rc);
+    MCT_CHECK(np == 0, MCT_ERR_NO_DEVICE,
               "clGetPlatformIDs: OpenCL error %d (%s): no OpenCL platform is installed "
               "(on Debian: apt-get install pocl-opencl-icd)",
               (int)rc, mct_cl_error_name(rc));
-    if (np > MCT_MAX_PLATFORMS) np = MCT_MAX_PLATFORMS;
     int matched_without_fp64 = 0;
     char no_fp64_name[256] = "";
     for (cl_uint p = 0; p < np && !ctx->device; p++) {
@@ -161,10 +130,7 @@ mct_status mct_context_create(const mct_context_options *opts, mct_context **out
         clGetPlatformInfo(plats[p], CL_PLATFORM_NAME, sizeof pname - 1, pname, NULL);
         if (!contains_ci(pname, want_plat)) continue;
         cl_device_id devs[MCT_MAX_DEVICES];
-        cl_uint nd = 0;
-        if (clGetDeviceIDs(plats[p], CL_DEVICE_TYPE_ALL, MCT_MAX_DEVICES, devs, &nd) != CL_SUCCESS)
-            continue;
-        if (nd > MCT_MAX_DEVICES) nd = MCT_MAX_DEVICES;
+        cl_uint nd = device_ids(plats[p], devs);
         for (cl_uint d = 0; d < nd; d++) {
             char dname[256] = {0};
             clGetDeviceInfo(devs[d], CL_DEVICE_NAME, sizeof dname - 1, dname, NULL);
@@ -186,8 +152,31 @@ mct_status mct_context_create(const mct_context_options *opts, mct_context **out
               "no OpenCL device matches platform '%s' device '%s' (MCT_DEVICE=%s); "
               "`mocaptensor info` lists the devices",
               want_plat, want_dev, env ? env : "(unset)");
+cleanup:
+    return st;
+}
+
+mct_status mct_context_create(const mct_context_options *opts, mct_context **out, char *detail,
+                              size_t detail_size) {
+    if (!out) {
+        set_detail(detail, detail_size, "mct_context_create: out is NULL");
+        return MCT_ERR_INVALID_ARG;
+    }
+    *out = NULL;
+    mct_context *ctx = calloc(1, sizeof *ctx);
+    if (!ctx) {
+        set_detail(detail, detail_size, "mct_context_create: calloc failed");
+        return MCT_ERR_NOMEM;
+    }
+    mct_status st = MCT_OK;
+    char want_plat[256], want_dev[256];
+    const char *env = device_request(opts, want_plat, want_dev, sizeof want_plat);
+    const char *kdir = opts && opts->kernel_dir ? opts->kernel_dir : getenv("MCT_KERNEL_DIR");
+    if (kdir && *kdir) snprintf(ctx->kernel_dir, sizeof ctx->kernel_dir, "%s", kdir);
+    MCT_TRY(choose_device(ctx, want_plat, want_dev, env));
     fill_info(ctx->platform, ctx->device, &ctx->info);
 
+    cl_int rc;
     cl_context_properties props[] = {CL_CONTEXT_PLATFORM, (cl_context_properties)ctx->platform, 0};
     ctx->cl = clCreateContext(props, 1, &ctx->device, NULL, NULL, &rc);
     MCT_CHECK(rc != CL_SUCCESS, MCT_ERR_OPENCL, "clCreateContext: OpenCL error %d (%s)", (int)rc,

@@ -91,8 +91,7 @@ static mct_status mode_factor(mct_context *ctx, cl_mem xb, const size_t *shape, 
     }
     u = malloc(i * r * sizeof(double));
     MCT_CHECK(!u, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", i, r);
-    for (size_t row = 0; row < i; row++)
-        memcpy(u + row * r, vecs + row * ld, r * sizeof(double));
+    for (size_t row = 0; row < i; row++) memcpy(u + row * r, vecs + row * ld, r * sizeof(double));
     mct_sign_largest_positive(u, i, r);
     *u_out = u;
     u = NULL;
@@ -137,9 +136,7 @@ cleanup:
 
 static double *transpose_copy(const double *u, size_t m, size_t k) {
     double *t = malloc(m * k * sizeof(double));
-    if (t)
-        for (size_t r = 0; r < m; r++)
-            for (size_t c = 0; c < k; c++) t[c * m + r] = u[r * k + c];
+    if (t) mct_transpose(u, m, k, t);
     return t;
 }
 

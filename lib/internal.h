@@ -1,4 +1,11 @@
-/* internal.h - shared by the library's source files; not installed. */
+/* internal.h - shared by the library's source files; not installed.
+ *
+ * Sections follow the files that define them. The calls between files run one way: status.c
+ * (errors) <- kernels.c (program cache, buffers, launches) <- context.c (device, queue) and
+ * tensor.c (device primitives) <- hosvd.c <- database.c <- the recognizers (recognize.c ->
+ * recognize_batch.c -> recognize_fast.c, multilinear.c, nearest.c) <- loso.c; linalg.c,
+ * secular.c and parallel.c are leaves beside them.
+ */
 #ifndef MCT_INTERNAL_H
 #define MCT_INTERNAL_H
 
@@ -10,13 +17,21 @@
 #include <CL/cl.h>
 
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdint.h>
 
 #define MCT_ERRBUF 8192
 #define MCT_MAX_KERNELS 32
 
-typedef enum { MCT_PROG_UNFOLD, MCT_PROG_CONTRACT, MCT_PROG_CANDIDATES, MCT_PROG_COUNT } mct_prog_id;
+typedef enum {
+    MCT_PROG_UNFOLD,
+    MCT_PROG_CONTRACT,
+    MCT_PROG_CANDIDATES,
+    MCT_PROG_COUNT
+} mct_prog_id;
 
+/* The context: context.c creates it, kernels.c keeps the program cache in it, status.c the
+ * last error. */
 struct mct_context {
     cl_platform_id platform;
     cl_device_id device;
@@ -33,12 +48,20 @@ struct mct_context {
     char err[MCT_ERRBUF];
 };
 
+/* ---- status.c: the last error and the one-line failure paths --------------------------------- */
+
 /* Record the detail of a failure on ctx (printf style) and return `status`. */
 mct_status mct_fail(mct_context *ctx, mct_status status, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
+void mct_clear_error(mct_context *ctx);
+/* The name of an OpenCL error code ("CL_INVALID_VALUE"); never NULL. */
+const char *mct_cl_error_name(cl_int code);
+/* The status of a failed OpenCL call: MCT_ERR_NOMEM for the out-of-memory codes, else
+ * MCT_ERR_OPENCL. */
+mct_status mct_cl_status(cl_int code);
 
 /* One-line failure paths (after zstd's RETURN_ERROR_IF). Both jump to the
  * function's `cleanup:` label with `st` set, so every resource is freed. */
@@ -59,23 +82,18 @@ mct_status mct_fail(mct_context *ctx, mct_status status, const char *fmt, ...)
     do {                                                                                           \
         cl_int cl_rc_ = (call);                                                                    \
         if (cl_rc_ != CL_SUCCESS) {                                                                \
-            st = mct_fail(ctx, cl_rc_ == CL_OUT_OF_HOST_MEMORY ||                                  \
-                                       cl_rc_ == CL_MEM_OBJECT_ALLOCATION_FAILURE ||               \
-                                       cl_rc_ == CL_OUT_OF_RESOURCES                               \
-                                   ? MCT_ERR_NOMEM                                                 \
-                                   : MCT_ERR_OPENCL,                                               \
-                          "%s: OpenCL error %d (%s)", #call, (int)cl_rc_, mct_cl_error_name(cl_rc_)); \
+            st = mct_fail(ctx, mct_cl_status(cl_rc_), "%s: OpenCL error %d (%s)", #call,           \
+                          (int)cl_rc_, mct_cl_error_name(cl_rc_));                                 \
             goto cleanup;                                                                          \
         }                                                                                          \
     } while (0)
 
-const char *mct_cl_error_name(cl_int code);
-void mct_clear_error(mct_context *ctx);
-
 /* size helpers: products that report overflow */
 int mct_mul_overflows(size_t a, size_t b, size_t *out);
 
-/* Kernels (kernels.c): get a cached kernel by name, building its program on first use. */
+/* ---- kernels.c: programs, kernels, buffers and launches -------------------------------------- */
+
+/* Get a cached kernel by name, building its program on first use. */
 mct_status mct_get_kernel(mct_context *ctx, mct_prog_id prog, const char *name, cl_kernel *out);
 void mct_release_programs(mct_context *ctx);
 
@@ -87,15 +105,32 @@ mct_status mct_write(mct_context *ctx, cl_mem buf, size_t bytes, const void *hos
 mct_status mct_launch(mct_context *ctx, cl_kernel k, cl_uint dims, const size_t *global,
                       const size_t *local, const char *name);
 
+/* One kernel argument: MCT_ARG(v) passes the variable v (a cl_mem, cl_ulong or cl_int). */
+typedef struct {
+    size_t size;
+    const void *value;
+} mct_kernel_arg;
+// clang-format off
+#define MCT_ARG(v) {sizeof(v), &(v)}
+// clang-format on
+#define MCT_NARGS(a) (sizeof(a) / sizeof((a)[0]))
+/* Kernel `name` of program `prog` with args[0..nargs-1] set in order, launched over `global`
+ * (dims entries; local may be NULL). */
+mct_status mct_run_kernel(mct_context *ctx, mct_prog_id prog, const char *name,
+                          const mct_kernel_arg *args, size_t nargs, cl_uint dims,
+                          const size_t *global, const size_t *local);
+
+/* ---- tensor.c: shapes and device-level primitives on cl_mem ---------------------------------- */
+
 /* Validation of a shape: order in 1..MCT_MAX_ORDER, nonzero sizes, no overflow. */
 mct_status mct_check_shape(mct_context *ctx, const size_t *shape, size_t order, size_t *size,
                            const char *what);
 /* (A, I, B) view of a C-order tensor around `mode`. */
 void mct_view3(const size_t *shape, size_t order, size_t mode, size_t *a, size_t *i, size_t *b);
 
-/* Device-level primitives (tensor.c) operating on cl_mem, used by hosvd.c and recognize.c. */
 typedef enum { MCT_LAYOUT_NUMPY = 0, MCT_LAYOUT_CYCLIC = 1, MCT_LAYOUT_FIBRES = 2 } mct_layout;
-/* dst = permuted copy of src viewed as (A, I, B); inverse=1 reads the layout and writes (A, I, B). */
+/* dst = permuted copy of src viewed as (A, I, B); inverse=1 reads the layout and writes
+ * (A, I, B). */
 mct_status mct_dev_permute(mct_context *ctx, cl_mem src, cl_mem dst, size_t a, size_t i, size_t b,
                            mct_layout layout, int inverse);
 /* Y[a, j, b] = sum_i U[j, i] X[a, i, b]; U is J x I row-major on the device. */
@@ -107,15 +142,20 @@ mct_status mct_dev_contract_nt(mct_context *ctx, cl_mem p, size_t rows, size_t s
                                size_t cols, size_t sq, size_t len, size_t nsum, int sym, cl_mem c,
                                size_t ldc);
 /* The same for `batch` independent items, item z using P + z*bp, Q + z*bq, C + z*bo. */
-mct_status mct_dev_contract_nt_batched(mct_context *ctx, cl_mem p, size_t rows, size_t sp,
-                                       cl_mem q, size_t cols, size_t sq, size_t len, size_t nsum,
-                                       int sym, cl_mem c, size_t ldc, size_t batch, size_t bp,
-                                       size_t bq, size_t bo);
+mct_status mct_dev_contract_nt_batched(mct_context *ctx, cl_mem p, size_t rows, size_t sp, cl_mem q,
+                                       size_t cols, size_t sq, size_t len, size_t nsum, int sym,
+                                       cl_mem c, size_t ldc, size_t batch, size_t bp, size_t bq,
+                                       size_t bo);
 /* gram (I x I) of the mode unfolding of a device tensor viewed as (A, I, B). */
 mct_status mct_dev_unfolding_gram(mct_context *ctx, cl_mem x, size_t a, size_t i, size_t b,
                                   cl_mem gram);
+/* out (n x rows) = inner products of the host rows a (n x len) with the device rows mat
+ * (rows x len): one contract_nt launch per chunk of at most ~16 Mi doubles of a. */
+mct_status mct_dev_inner(mct_context *ctx, const double *a, size_t n, size_t len, cl_mem mat,
+                         size_t rows, double *out);
 
-/* LAPACK wrappers (linalg.c). */
+/* ---- linalg.c: LAPACK wrappers and small host matrix helpers --------------------------------- */
+
 /* Thin SVD of the row-major m x n matrix a (destroyed): u (m x k), s (k), k = min(m, n);
  * vt (k x n) may be NULL when not needed. */
 mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, double *s,
@@ -126,12 +166,17 @@ mct_status mct_syev_desc(mct_context *ctx, double *g, size_t n, double *w);
 /* Flip columns of the row-major m x k matrix u so that each column's entry of largest magnitude
  * is positive (first on ties). */
 void mct_sign_largest_positive(double *u, size_t m, size_t k);
+/* sum_k v[k]^2, summed in index order. */
+double mct_sumsq(const double *v, size_t n);
+/* t (n x m) = the transpose of the row-major m x n matrix a. */
+void mct_transpose(const double *a, size_t m, size_t n, double *t);
+
+/* ---- secular.c: the SVD of a diagonal matrix with one row appended --------------------------- */
 
 /* Singular values and right singular vectors of [diag(d); z^T] (d >= 0, any order), i.e. the
- * eigenpairs of diag(d)^2 + z z^T, by the secular equation (secular.c): sigma descending, v
- * row-major n x n with the vectors as columns (transposed: as rows). work holds
- * mct_rank1_svd_work(n) doubles, iwork 3 n entries. Returns 0, or the LAPACK dlasd4 failure
- * (> 0). */
+ * eigenpairs of diag(d)^2 + z z^T, by the secular equation: sigma descending, v row-major
+ * n x n with the vectors as columns (transposed: as rows). work holds mct_rank1_svd_work(n)
+ * doubles, iwork 3 n entries. Returns 0, or the LAPACK dlasd4 failure (> 0). */
 size_t mct_rank1_svd_work(size_t n);
 /* The same for diag(d)^2 + rho z z^T (rho > 0), and, when u is not NULL (rho = 1,
  * relative = 0 only), the left singular vectors of [diag(d); z^T] as the rows of u
@@ -145,16 +190,53 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
 int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, double *v,
                   int transposed, double *work, size_t *iwork);
 
-/* A blocking parallel loop (parallel.c): fn(arg, tid) runs on nthreads threads, tid 0 on the
- * caller's; the callee hands out work itself (an atomic counter). mct_num_threads(items):
- * MCT_NUM_THREADS or the online CPUs, at most items and MCT_MAX_THREADS. */
+/* ---- parallel.c: a blocking parallel loop ---------------------------------------------------- */
+
+/* fn(arg, tid) runs on nthreads threads, tid 0 on the caller's; the callee hands out work
+ * itself (an atomic counter). mct_num_threads(items): MCT_NUM_THREADS or the online CPUs, at
+ * most items and MCT_MAX_THREADS. */
 #define MCT_MAX_THREADS 64
 unsigned mct_num_threads(size_t items);
+/* The counters a loop's workers share: the next index to hand out, and a failure code. */
+typedef struct {
+    atomic_size_t next;
+    atomic_int failed;
+} mct_loop;
 void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *arg);
 
+/* ---- database.c: the M x N x T database and the queries against it --------------------------- */
+
+/* The first checks of a database model's create (the caller has set *out to NULL when out is
+ * not NULL): has_out, D not NULL, D's shape m x n x t valid with *total = m n t; the errors
+ * name fn. */
+mct_status mct_check_create(mct_context *ctx, int has_out, const double *d, size_t m, size_t n,
+                            size_t t, size_t *total, const char *fn);
 /* The database D (m x n x t, shape already checked) is finite and not all zero; the error
- * names fn and the first bad entry (recognize.c). */
+ * names fn and the first bad entry. */
 mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
                               const char *fn);
+/* Q queries of length t: not NULL, Q > 0, Q t doubles fit, every entry finite; the error
+ * names fn. */
+mct_status mct_check_queries(mct_context *ctx, const double *queries, size_t q, size_t t,
+                             const char *fn);
+
+/* The truncated HOSVD of a database, D ~ Z x1 U1 x2 U2 x3 U3 (SVD route). */
+typedef struct {
+    size_t r[3];              /* the core's shape (r1, r2, r3) */
+    double *u1, *u2, *u3, *z; /* M x r1, N x r2, T x r3, r1 x r2 x r3 */
+} mct_tucker3;
+/* rank (3 entries; NULL or 0 entries: the numerical rank) and tol as in mct_hosvd_options;
+ * a failed allocation names fn. */
+mct_status mct_tucker3_compute(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
+                               const size_t *rank, double tol, const char *fn, mct_tucker3 *out);
+void mct_tucker3_free(mct_tucker3 *f);
+
+/* |d - U3 c|^2 for the query d (t entries) and c = U3^T d (r3): |d|^2 - |c|^2, unless that is
+ * below 1e-4 |d|^2 (d almost in span(U3), where the cancellation loses its digits); then
+ * rho = d - U3 c is formed explicitly with one re-orthogonalization (CGS2), c gains U3^T rho
+ * and the result is |rho|^2. *scratch (t + r3 doubles) is allocated on first need and freed
+ * by the caller; -1 when that allocation fails. */
+double mct_residual_sq(const double *u3, size_t t, size_t r3, const double *d, double *c,
+                       double **scratch);
 
 #endif

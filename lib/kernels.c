@@ -1,4 +1,5 @@
-/* kernels.c - building OpenCL programs lazily (once per context) and caching kernels.
+/* kernels.c - the program cache (OpenCL programs built lazily, once per context, and their
+ * kernels), device buffers and kernel launches.
  *
  * Each program is kernels/common.cl followed by one family file. Sources are
  * embedded at build time (cmake/embed_kernels.cmake); MCT_KERNEL_DIR or
@@ -67,8 +68,9 @@ static mct_status build_program(mct_context *ctx, mct_prog_id id) {
     }
     cl_int rc;
     prog = clCreateProgramWithSource(ctx->cl, 2, src, NULL, &rc);
-    MCT_CHECK(rc != CL_SUCCESS, MCT_ERR_OPENCL, "clCreateProgramWithSource(%s): OpenCL error %d (%s)",
-              prog_file[id], (int)rc, mct_cl_error_name(rc));
+    MCT_CHECK(rc != CL_SUCCESS, MCT_ERR_OPENCL,
+              "clCreateProgramWithSource(%s): OpenCL error %d (%s)", prog_file[id], (int)rc,
+              mct_cl_error_name(rc));
     /* No fast-math flags: results are compared with LAPACK at 1e-12. */
     rc = clBuildProgram(prog, 1, &ctx->device, "-cl-std=CL1.2", NULL, NULL);
     if (rc != CL_SUCCESS) {
@@ -130,11 +132,7 @@ mct_status mct_buffer(mct_context *ctx, size_t bytes, const void *host, cl_mem *
     cl_mem_flags fl = CL_MEM_READ_WRITE | (host ? CL_MEM_COPY_HOST_PTR : 0);
     *out = clCreateBuffer(ctx->cl, fl, bytes, (void *)host, &rc);
     if (rc != CL_SUCCESS)
-        return mct_fail(ctx,
-                        rc == CL_INVALID_BUFFER_SIZE || rc == CL_MEM_OBJECT_ALLOCATION_FAILURE ||
-                                rc == CL_OUT_OF_HOST_MEMORY || rc == CL_OUT_OF_RESOURCES
-                            ? MCT_ERR_NOMEM
-                            : MCT_ERR_OPENCL,
+        return mct_fail(ctx, rc == CL_INVALID_BUFFER_SIZE ? MCT_ERR_NOMEM : mct_cl_status(rc),
                         "clCreateBuffer(%zu bytes): OpenCL error %d (%s)", bytes, (int)rc,
                         mct_cl_error_name(rc));
     return MCT_OK;
@@ -163,4 +161,21 @@ mct_status mct_launch(mct_context *ctx, cl_kernel k, cl_uint dims, const size_t 
         return mct_fail(ctx, MCT_ERR_OPENCL, "clEnqueueNDRangeKernel(%s): OpenCL error %d (%s)",
                         name, (int)rc, mct_cl_error_name(rc));
     return MCT_OK;
+}
+
+mct_status mct_run_kernel(mct_context *ctx, mct_prog_id prog, const char *name,
+                          const mct_kernel_arg *args, size_t nargs, cl_uint dims,
+                          const size_t *global, const size_t *local) {
+    mct_status st = MCT_OK;
+    cl_kernel k;
+    MCT_TRY(mct_get_kernel(ctx, prog, name, &k));
+    for (size_t a = 0; a < nargs; a++) {
+        cl_int rc = clSetKernelArg(k, (cl_uint)a, args[a].size, args[a].value);
+        MCT_CHECK(rc != CL_SUCCESS, mct_cl_status(rc),
+                  "clSetKernelArg(%s, %zu): OpenCL error %d (%s)", name, a, (int)rc,
+                  mct_cl_error_name(rc));
+    }
+    MCT_TRY(mct_launch(ctx, k, dims, global, local, name));
+cleanup:
+    return st;
 }

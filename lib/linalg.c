@@ -1,4 +1,5 @@
-/* linalg.c - every LAPACKE call of the library. Row-major throughout. */
+/* linalg.c - LAPACKE wrappers (the recognizers' per-candidate LAPACK calls stay beside their
+ * workspaces in recognize_fast.c) and small host matrix helpers. Row-major throughout. */
 #include "internal.h"
 
 #include <lapacke.h>
@@ -39,7 +40,8 @@ cleanup:
 
 mct_status mct_syev_desc(mct_context *ctx, double *g, size_t n, double *w) {
     mct_status st = MCT_OK;
-    lapack_int info = LAPACKE_dsyevd(LAPACK_ROW_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w);
+    lapack_int info =
+        LAPACKE_dsyevd(LAPACK_ROW_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w);
     MCT_CHECK(info != 0, MCT_ERR_LAPACK, "LAPACKE_dsyevd(%zu x %zu): info %d", n, n, (int)info);
     /* ascending -> descending: reverse the values and the columns */
     for (size_t c = 0; c < n / 2; c++) {
@@ -71,4 +73,15 @@ void mct_sign_largest_positive(double *u, size_t m, size_t k) {
         if (u[best * k + c] < 0)
             for (size_t r = 0; r < m; r++) u[r * k + c] = -u[r * k + c];
     }
+}
+
+double mct_sumsq(const double *v, size_t n) {
+    double s = 0;
+    for (size_t k = 0; k < n; k++) s += v[k] * v[k];
+    return s;
+}
+
+void mct_transpose(const double *a, size_t m, size_t n, double *t) {
+    for (size_t i = 0; i < m; i++)
+        for (size_t j = 0; j < n; j++) t[j * m + i] = a[i * n + j];
 }

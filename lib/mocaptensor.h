@@ -86,13 +86,13 @@ void mct_context_destroy(mct_context *ctx);
 const char *mct_context_last_error(const mct_context *ctx);
 
 typedef struct mct_device_info {
-    char platform[256];       /* platform name                  */
-    char device[256];         /* device name                    */
-    char version[256];        /* device's CL_DEVICE_VERSION      */
-    char driver[256];         /* CL_DRIVER_VERSION               */
-    unsigned compute_units;   /* CL_DEVICE_MAX_COMPUTE_UNITS     */
-    size_t global_mem_bytes;  /* CL_DEVICE_GLOBAL_MEM_SIZE       */
-    int is_cpu;               /* 1 for a CPU device, 0 otherwise */
+    char platform[256];      /* platform name                  */
+    char device[256];        /* device name                    */
+    char version[256];       /* device's CL_DEVICE_VERSION      */
+    char driver[256];        /* CL_DRIVER_VERSION               */
+    unsigned compute_units;  /* CL_DEVICE_MAX_COMPUTE_UNITS     */
+    size_t global_mem_bytes; /* CL_DEVICE_GLOBAL_MEM_SIZE       */
+    int is_cpu;              /* 1 for a CPU device, 0 otherwise */
 } mct_device_info;
 
 mct_status mct_context_device_info(const mct_context *ctx, mct_device_info *info);
@@ -292,12 +292,13 @@ void mct_recognizer_timings(const mct_recognizer *r, double seconds[4]);
  * each query, i* numbered among all M subjects. Needs M >= 2.
  */
 mct_status mct_leave_one_subject_out(mct_context *ctx, const double *d, size_t m, size_t n,
-                                     size_t t, const mct_recognizer_options *opts,
-                                     double *accuracy, size_t *confusion, size_t *predicted);
+                                     size_t t, const mct_recognizer_options *opts, double *accuracy,
+                                     size_t *confusion, size_t *predicted);
 
 /* ------------------------------------------------------------------------ */
 /* Beyond the paper: multilinear, nearest-neighbour and PCA recognizers      */
-/* (lib/methods.c). The same feature vectors as the paper's recognizer.      */
+/* (lib/multilinear.c, lib/nearest.c; leave-one-subject-out in lib/loso.c).  */
+/* The same feature vectors as the paper's recognizer.                       */
 /* ------------------------------------------------------------------------ */
 
 /** Every recognition method; mct_leave_one_subject_out_samples takes one. */
@@ -436,8 +437,8 @@ void mct_nearest_sizes(const mct_nearest *nn, size_t *prototypes, size_t *classe
  * 0); nearest (Q) = the index of the least (ties: the smallest), label (Q) =
  * its label. Each output may be NULL.
  */
-mct_status mct_nearest_classify(mct_nearest *nn, const double *queries, size_t q,
-                                double *distances, size_t *nearest, size_t *label);
+mct_status mct_nearest_classify(mct_nearest *nn, const double *queries, size_t q, double *distances,
+                                size_t *nearest, size_t *label);
 
 /** Options of every method, for mct_leave_one_subject_out_samples. */
 typedef struct mct_method_options {

@@ -57,8 +57,8 @@ static void *start(void *p) {
 }
 
 static pthread_mutex_t blas_lock = PTHREAD_MUTEX_INITIALIZER;
-static unsigned blas_loops;  /* loops in flight, under blas_lock */
-static int blas_saved = 1;   /* OpenBLAS's thread count before the first of them */
+static unsigned blas_loops; /* loops in flight, under blas_lock */
+static int blas_saved = 1;  /* OpenBLAS's thread count before the first of them */
 
 static void blas_single(int enter) {
     pthread_mutex_lock(&blas_lock);

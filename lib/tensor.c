@@ -3,7 +3,7 @@
  * Public entry points copy the caller's array to the device, run one kernel
  * launch per operation (two where a layout change comes first), and copy the
  * result back. The mct_dev_* primitives work on device buffers and are what
- * hosvd.c and recognize.c chain together without round trips.
+ * hosvd.c and the recognizers chain together without round trips.
  */
 #include "internal.h"
 
@@ -53,57 +53,32 @@ void mct_view3(const size_t *shape, size_t order, size_t mode, size_t *a, size_t
     *i = shape[mode];
 }
 
-/* ---- device primitives ------------------------------------------------- */
+/* ---- device primitives ----------------------------------------------------------------------- */
 
 mct_status mct_dev_permute(mct_context *ctx, cl_mem src, cl_mem dst, size_t a, size_t i, size_t b,
                            mct_layout layout, int inverse) {
-    mct_status st = MCT_OK;
-    cl_kernel k;
-    MCT_TRY(mct_get_kernel(ctx, MCT_PROG_UNFOLD, "unfold_permute", &k));
     cl_ulong A = a, I = i, B = b;
     cl_int lay = (cl_int)layout, inv = inverse;
-    MCT_CL(clSetKernelArg(k, 0, sizeof(cl_mem), &src));
-    MCT_CL(clSetKernelArg(k, 1, sizeof(cl_mem), &dst));
-    MCT_CL(clSetKernelArg(k, 2, sizeof A, &A));
-    MCT_CL(clSetKernelArg(k, 3, sizeof I, &I));
-    MCT_CL(clSetKernelArg(k, 4, sizeof B, &B));
-    MCT_CL(clSetKernelArg(k, 5, sizeof lay, &lay));
-    MCT_CL(clSetKernelArg(k, 6, sizeof inv, &inv));
+    mct_kernel_arg args[] = {MCT_ARG(src), MCT_ARG(dst), MCT_ARG(A),  MCT_ARG(I),
+                             MCT_ARG(B),   MCT_ARG(lay), MCT_ARG(inv)};
     size_t g[1] = {ROUNDUP(a * i * b, 64)}, l[1] = {64};
-    MCT_TRY(mct_launch(ctx, k, 1, g, l, "unfold_permute"));
-cleanup:
-    return st;
+    return mct_run_kernel(ctx, MCT_PROG_UNFOLD, "unfold_permute", args, MCT_NARGS(args), 1, g, l);
 }
 
-mct_status mct_dev_contract_nt_batched(mct_context *ctx, cl_mem p, size_t rows, size_t sp,
-                                       cl_mem q, size_t cols, size_t sq, size_t len, size_t nsum,
-                                       int sym, cl_mem c, size_t ldc, size_t batch, size_t bp,
-                                       size_t bq, size_t bo) {
-    mct_status st = MCT_OK;
-    cl_kernel k;
-    MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CONTRACT, "contract_nt", &k));
+mct_status mct_dev_contract_nt_batched(mct_context *ctx, cl_mem p, size_t rows, size_t sp, cl_mem q,
+                                       size_t cols, size_t sq, size_t len, size_t nsum, int sym,
+                                       cl_mem c, size_t ldc, size_t batch, size_t bp, size_t bq,
+                                       size_t bo) {
     cl_ulong v[] = {rows, sp, cols, sq, len, nsum, ldc, bp, bq, bo};
     cl_int sy = sym;
-    MCT_CL(clSetKernelArg(k, 0, sizeof(cl_mem), &p));
-    MCT_CL(clSetKernelArg(k, 1, sizeof v[0], &v[0]));
-    MCT_CL(clSetKernelArg(k, 2, sizeof v[1], &v[1]));
-    MCT_CL(clSetKernelArg(k, 3, sizeof(cl_mem), &q));
-    MCT_CL(clSetKernelArg(k, 4, sizeof v[2], &v[2]));
-    MCT_CL(clSetKernelArg(k, 5, sizeof v[3], &v[3]));
-    MCT_CL(clSetKernelArg(k, 6, sizeof v[4], &v[4]));
-    MCT_CL(clSetKernelArg(k, 7, sizeof v[5], &v[5]));
-    MCT_CL(clSetKernelArg(k, 8, sizeof sy, &sy));
-    MCT_CL(clSetKernelArg(k, 9, sizeof(cl_mem), &c));
-    MCT_CL(clSetKernelArg(k, 10, sizeof v[6], &v[6]));
-    MCT_CL(clSetKernelArg(k, 11, sizeof v[7], &v[7]));
-    MCT_CL(clSetKernelArg(k, 12, sizeof v[8], &v[8]));
-    MCT_CL(clSetKernelArg(k, 13, sizeof v[9], &v[9]));
+    mct_kernel_arg args[] = {MCT_ARG(p),    MCT_ARG(v[0]), MCT_ARG(v[1]), MCT_ARG(q),
+                             MCT_ARG(v[2]), MCT_ARG(v[3]), MCT_ARG(v[4]), MCT_ARG(v[5]),
+                             MCT_ARG(sy),   MCT_ARG(c),    MCT_ARG(v[6]), MCT_ARG(v[7]),
+                             MCT_ARG(v[8]), MCT_ARG(v[9])};
     /* local size 1: each work-item is a long register-blocked loop already, and
      * small outputs (a 10 x 10 Gram is 9 tiles) still spread over every core */
     size_t g[3] = {DIVUP(cols, NT_TC), DIVUP(rows, NT_TR), batch}, l[3] = {1, 1, 1};
-    MCT_TRY(mct_launch(ctx, k, 3, g, l, "contract_nt"));
-cleanup:
-    return st;
+    return mct_run_kernel(ctx, MCT_PROG_CONTRACT, "contract_nt", args, MCT_NARGS(args), 3, g, l);
 }
 
 mct_status mct_dev_contract_nt(mct_context *ctx, cl_mem p, size_t rows, size_t sp, cl_mem q,
@@ -115,26 +90,16 @@ mct_status mct_dev_contract_nt(mct_context *ctx, cl_mem p, size_t rows, size_t s
 
 mct_status mct_dev_mode_product(mct_context *ctx, cl_mem x, size_t a, size_t i, size_t b, cl_mem u,
                                 size_t j, cl_mem y) {
-    mct_status st = MCT_OK;
     if (b == 1) /* last mode: rows of X against rows of U, contiguous in i */
         return mct_dev_contract_nt(ctx, x, a, 0, u, j, 0, i, 1, 0, y, j);
-    cl_kernel k;
-    MCT_TRY(mct_get_kernel(ctx, MCT_PROG_CONTRACT, "contract_nn", &k));
     cl_ulong A = a, I = i, B = b, J = j;
-    MCT_CL(clSetKernelArg(k, 0, sizeof(cl_mem), &x));
-    MCT_CL(clSetKernelArg(k, 1, sizeof(cl_mem), &u));
-    MCT_CL(clSetKernelArg(k, 2, sizeof(cl_mem), &y));
-    MCT_CL(clSetKernelArg(k, 3, sizeof A, &A));
-    MCT_CL(clSetKernelArg(k, 4, sizeof I, &I));
-    MCT_CL(clSetKernelArg(k, 5, sizeof B, &B));
-    MCT_CL(clSetKernelArg(k, 6, sizeof J, &J));
+    mct_kernel_arg args[] = {MCT_ARG(x), MCT_ARG(u), MCT_ARG(y), MCT_ARG(A),
+                             MCT_ARG(I), MCT_ARG(B), MCT_ARG(J)};
     /* one work-group spans every j-tile of a b-panel (see contract.cl); at most 16
      * j-tiles (64 rows) per group keeps the variants PoCL compiles few */
     size_t jt = DIVUP(j, NN_TJ), lj = jt < 16 ? jt : 16;
     size_t g[3] = {ROUNDUP(jt, lj), DIVUP(b, NN_TB), a}, l[3] = {lj, 1, 1};
-    MCT_TRY(mct_launch(ctx, k, 3, g, l, "contract_nn"));
-cleanup:
-    return st;
+    return mct_run_kernel(ctx, MCT_PROG_CONTRACT, "contract_nn", args, MCT_NARGS(args), 3, g, l);
 }
 
 mct_status mct_dev_unfolding_gram(mct_context *ctx, cl_mem x, size_t a, size_t i, size_t b,
@@ -155,7 +120,28 @@ cleanup:
     return st;
 }
 
-/* ---- public API -------------------------------------------------------- */
+mct_status mct_dev_inner(mct_context *ctx, const double *a, size_t n, size_t len, cl_mem mat,
+                         size_t rows, double *out) {
+    mct_status st = MCT_OK;
+    cl_mem ab = NULL, ob = NULL;
+    size_t chunk = (16u << 20) / (len ? len : 1);
+    if (chunk == 0) chunk = 1;
+    if (chunk > n) chunk = n;
+    MCT_TRY(mct_buffer(ctx, chunk * len * sizeof(double), NULL, &ab));
+    MCT_TRY(mct_buffer(ctx, chunk * rows * sizeof(double), NULL, &ob));
+    for (size_t i = 0; i < n; i += chunk) {
+        size_t c = n - i < chunk ? n - i : chunk;
+        MCT_TRY(mct_write(ctx, ab, c * len * sizeof(double), a + i * len));
+        MCT_TRY(mct_dev_contract_nt(ctx, ab, c, 0, mat, rows, 0, len, 1, 0, ob, rows));
+        MCT_TRY(mct_read(ctx, ob, c * rows * sizeof(double), out + i * rows));
+    }
+cleanup:
+    if (ab) clReleaseMemObject(ab);
+    if (ob) clReleaseMemObject(ob);
+    return st;
+}
+
+/* ---- public API ------------------------------------------------------------------------------ */
 
 #define CHECK_CTX(fn)                                                                              \
     do {                                                                                           \
@@ -163,23 +149,35 @@ cleanup:
         mct_clear_error(ctx);                                                                      \
     } while (0)
 
+/* The arguments of a one-mode operation: in and out not NULL, a valid shape (*n elements),
+ * mode below the order; (a, i, b) = its view around mode. */
+static mct_status check_mode_args(mct_context *ctx, const double *in, const void *out,
+                                  const size_t *shape, size_t order, size_t mode, size_t *n,
+                                  size_t *a, size_t *i, size_t *b, const char *fn) {
+    mct_status st = MCT_OK;
+    MCT_CHECK(!in || !out, MCT_ERR_INVALID_ARG, "%s: null array", fn);
+    MCT_TRY(mct_check_shape(ctx, shape, order, n, fn));
+    MCT_CHECK(mode >= order, MCT_ERR_INVALID_ARG, "%s: mode %zu is not below the order %zu", fn,
+              mode, order);
+    mct_view3(shape, order, mode, a, i, b);
+cleanup:
+    return st;
+}
+
 static mct_status unfold_common(mct_context *ctx, const double *in, const size_t *shape,
                                 size_t order, size_t mode, mct_unfold_order uo, double *out,
                                 int inverse, const char *fn) {
     mct_status st = MCT_OK;
     cl_mem s = NULL, d = NULL;
     size_t n, a, i, b;
-    MCT_CHECK(!in || !out, MCT_ERR_INVALID_ARG, "%s: null array", fn);
-    MCT_TRY(mct_check_shape(ctx, shape, order, &n, fn));
-    MCT_CHECK(mode >= order, MCT_ERR_INVALID_ARG, "%s: mode %zu is not below the order %zu", fn,
-              mode, order);
+    MCT_TRY(check_mode_args(ctx, in, out, shape, order, mode, &n, &a, &i, &b, fn));
     MCT_CHECK(uo != MCT_UNFOLD_NUMPY && uo != MCT_UNFOLD_CYCLIC, MCT_ERR_INVALID_ARG,
               "%s: unknown unfolding order %d", fn, (int)uo);
-    mct_view3(shape, order, mode, &a, &i, &b);
     MCT_TRY(mct_buffer(ctx, n * sizeof(double), in, &s));
     MCT_TRY(mct_buffer(ctx, n * sizeof(double), NULL, &d));
     MCT_TRY(mct_dev_permute(ctx, s, d, a, i, b,
-                            uo == MCT_UNFOLD_NUMPY ? MCT_LAYOUT_NUMPY : MCT_LAYOUT_CYCLIC, inverse));
+                            uo == MCT_UNFOLD_NUMPY ? MCT_LAYOUT_NUMPY : MCT_LAYOUT_CYCLIC,
+                            inverse));
     MCT_TRY(mct_read(ctx, d, n * sizeof(double), out));
 cleanup:
     if (s) clReleaseMemObject(s);
@@ -205,8 +203,7 @@ static mct_status upload_factor(mct_context *ctx, const double *u, size_t rows, 
     if (!transpose) return mct_buffer(ctx, rows * in * sizeof(double), u, out);
     double *t = malloc(rows * in * sizeof(double));
     if (!t) return mct_fail(ctx, MCT_ERR_NOMEM, "malloc of a %zu x %zu factor failed", rows, in);
-    for (size_t r = 0; r < rows; r++)
-        for (size_t k = 0; k < in; k++) t[r * in + k] = u[k * rows + r];
+    mct_transpose(u, in, rows, t);
     mct_status st = mct_buffer(ctx, rows * in * sizeof(double), t, out);
     free(t);
     return st;
@@ -277,11 +274,8 @@ mct_status mct_unfolding_gram(mct_context *ctx, const double *x, const size_t *s
     mct_status st = MCT_OK;
     cl_mem xb = NULL, gb = NULL;
     size_t n, a, i, b, gsz;
-    MCT_CHECK(!x || !gram, MCT_ERR_INVALID_ARG, "mct_unfolding_gram: null array");
-    MCT_TRY(mct_check_shape(ctx, shape, order, &n, "mct_unfolding_gram"));
-    MCT_CHECK(mode >= order, MCT_ERR_INVALID_ARG,
-              "mct_unfolding_gram: mode %zu is not below the order %zu", mode, order);
-    mct_view3(shape, order, mode, &a, &i, &b);
+    MCT_TRY(
+        check_mode_args(ctx, x, gram, shape, order, mode, &n, &a, &i, &b, "mct_unfolding_gram"));
     MCT_CHECK(mct_mul_overflows(i, i, &gsz) || gsz > SIZE_MAX / sizeof(double), MCT_ERR_OVERFLOW,
               "mct_unfolding_gram: %zu x %zu Gram overflows", i, i);
     MCT_TRY(mct_buffer(ctx, n * sizeof(double), x, &xb));
@@ -300,11 +294,7 @@ mct_status mct_fibre_gram(mct_context *ctx, const double *x, const size_t *shape
     mct_status st = MCT_OK;
     cl_mem xb = NULL, fb = NULL, ob = NULL;
     size_t n, a, i, b, f, osz;
-    MCT_CHECK(!x || !out, MCT_ERR_INVALID_ARG, "mct_fibre_gram: null array");
-    MCT_TRY(mct_check_shape(ctx, shape, order, &n, "mct_fibre_gram"));
-    MCT_CHECK(mode >= order, MCT_ERR_INVALID_ARG,
-              "mct_fibre_gram: mode %zu is not below the order %zu", mode, order);
-    mct_view3(shape, order, mode, &a, &i, &b);
+    MCT_TRY(check_mode_args(ctx, x, out, shape, order, mode, &n, &a, &i, &b, "mct_fibre_gram"));
     f = a * b;
     MCT_CHECK(mct_mul_overflows(f, f, &osz) || osz > SIZE_MAX / sizeof(double), MCT_ERR_OVERFLOW,
               "mct_fibre_gram: %zu x %zu result overflows", f, f);

@@ -26,8 +26,8 @@ fi
 PIP_PACKAGES="numpy pybind11 scikit-build-core tqdm matplotlib"
 MODULES="numpy, pybind11, scikit_build_core, tqdm, matplotlib"
 if [ "${1:-}" = "--test" ]; then
-  PIP_PACKAGES="$PIP_PACKAGES pytest tensorly pyopencl mako dask[distributed]"
-  MODULES="$MODULES, pytest, tensorly, pyopencl, mako, distributed"
+  PIP_PACKAGES="$PIP_PACKAGES pytest tensorly pyopencl mako"
+  MODULES="$MODULES, pytest, tensorly, pyopencl, mako"
 fi
 if ! "$PYTHON" -c "import $MODULES" 2>/dev/null; then
   echo "setup: installing Python packages into $("$PYTHON" -c 'import sys; print(sys.prefix)')"

@@ -13,19 +13,24 @@ feature vectors and corpora are pure Python.
 Float64, C order, 0-based modes; bad arguments raise :class:`ValueError`,
 device and library failures raise :class:`mocaptensor.Error`.
 
-The pure-Python modules (``mocaptensor.bvh``, ``mocaptensor.features``,
-``mocaptensor.reference``, ...) stay importable when the extension is not
-built (a source checkout); the compiled names then raise :class:`ImportError`
-with the reason when used.
+The package reads in the order the data moves: :mod:`mocaptensor.mocap` (files ->
+:class:`Motion`), :mod:`mocaptensor.features` (motions -> feature vectors),
+:mod:`mocaptensor.corpus` (folders -> labelled corpora), :mod:`mocaptensor.tensor` and
+:mod:`mocaptensor.device` (the compiled tensor work), :mod:`mocaptensor.recognition` (the
+estimator, its methods, validation, statistics), :mod:`mocaptensor.synthesis`,
+:mod:`mocaptensor.render` and :mod:`mocaptensor.cli`; :mod:`mocaptensor.testing.reference` is
+the NumPy oracle of the tests. The pure-Python modules stay importable when the extension is
+not built (a source checkout); the compiled names then raise :class:`ImportError` with the
+reason when used.
 """
 
 from __future__ import annotations
 
+import importlib
+import sys
+
 __version__ = "0.1.0"
 
-from . import reference
-from .asfamc import read_amc, read_asf, read_asf_amc
-from .bvh import read_bvh, write_bvh
 from .corpus import (
     BANDAI_CONTENTS,
     BANDAI_STYLES,
@@ -36,33 +41,46 @@ from .corpus import (
     load_hdm05,
     read_motion,
 )
+from .errors import Error
 from .features import (
+    FEATURE_PRESETS,
     FeatureSpec,
     feature_channels,
     feature_matrix,
     feature_names,
-    features,
     heading_angles,
     heading_joint,
+    motion_from_features,
+    preset,
 )
-from .motion import (
+from .mocap import (
+    EMOTIONS,
     Joint,
     Motion,
     Skeleton,
     channel_kind,
     euler_to_matrix,
+    gait_skeleton,
     matrix_to_euler,
+    read_amc,
+    read_asf,
+    read_asf_amc,
+    read_bvh,
     rotation_about,
+    synthesize_gait_corpus,
+    write_bvh,
+    write_corpus,
 )
-from .presets import FEATURE_PRESETS, preset
 from .render import plot_confusion, render_side_by_side
-from .synth import EMOTIONS, gait_skeleton, synthesize_gait_corpus, write_corpus
-from .synthesis import MultilinearMotionModel, motion_from_features, synthesize_motions
+from .synthesis import MultilinearMotionModel, synthesize_motions
+
+# ``mocaptensor.features`` is the subpackage; calling it runs its function ``features``
+# (``mt.features(motion, spec)``), so the name serves as both.
+features = sys.modules[__name__ + ".features"]
 
 _CORE_NAMES = [
     "METHODS",
     "Context",
-    "Error",
     "HOSVDResult",
     "LOSOResult",
     "LOSOTensorResult",
@@ -90,30 +108,25 @@ except ImportError as _exc:  # not built: keep the pure-Python modules usable
     _CORE_IMPORT_ERROR = _exc
 else:
     _CORE_IMPORT_ERROR = None
-    from ._api import (
-        Context,
-        Error,
-        HOSVDResult,
+    from .device import Context, device_info, list_devices
+    from .recognition.estimator import METHODS, MotionRecognizer, Recognition
+    from .recognition.scores import recognition_scores
+    from .recognition.validation import (
+        LOSOResult,
         LOSOTensorResult,
-        device_info,
+        Prediction,
+        leave_one_subject_out,
+        leave_one_subject_out_tensor,
+    )
+    from .tensor import (
+        HOSVDResult,
         fibre_gram,
         fold,
         hosvd,
-        leave_one_subject_out_tensor,
-        list_devices,
         mode_dot,
         multi_mode_dot,
-        recognition_scores,
         unfold,
         unfolding_gram,
-    )
-    from .recognizer import (
-        METHODS,
-        LOSOResult,
-        MotionRecognizer,
-        Prediction,
-        Recognition,
-        leave_one_subject_out,
     )
 
 __all__ = [
@@ -168,7 +181,6 @@ __all__ = [
     "read_bvh",
     "read_motion",
     "recognition_scores",
-    "reference",
     "render_side_by_side",
     "rotation_about",
     "synthesize_gait_corpus",
@@ -181,6 +193,8 @@ __all__ = [
 
 
 def __getattr__(name: str):
+    if name == "reference":  # moved to mocaptensor.testing.reference; not imported eagerly
+        return importlib.import_module(".testing.reference", __name__)
     if name in _CORE_NAMES and _CORE_IMPORT_ERROR is not None:
         raise ImportError(
             f"mocaptensor.{name} needs the compiled extension mocaptensor._core, which did not "

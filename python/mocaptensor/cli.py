@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import shlex
 import sys
@@ -13,15 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
+from .recognition.statistics import accuracy_interval, per_class_recall, wilson_interval
+
 CORPORA = ("demo", "hdm05", "bandai")
-# mocaptensor.recognizer.METHODS, spelled out so that the CLI imports without the extension
+# mocaptensor.recognition.METHODS, spelled out so that the CLI imports without the extension
 METHODS = ("paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca")
 
 
 def _spec(args):
     """The FeatureSpec of the command line: the --features preset's, changed by the options
     given."""
-    from .presets import preset
+    from .features import preset
 
     given = {
         "n_frames": args.frames,
@@ -41,8 +44,7 @@ _OPT = {"n_frames": "frames", "representation": "representation", "summary": "su
 def _normalizer(args, corpus):
     """A per-channel z-score fitted inside each training set (--normalize, or the preset's),
     or None."""
-    from .features import FeatureNormalizer
-    from .presets import FEATURE_PRESETS
+    from .features import FEATURE_PRESETS, FeatureNormalizer
 
     normalize = args.normalize
     if normalize is None:
@@ -53,7 +55,7 @@ def _normalizer(args, corpus):
 def _load(name: str, args, workdir: Path):
     """A named corpus ("demo", "hdm05", "bandai") or a folder with --pattern / --index."""
     from .corpus import load_bandai, load_corpus, load_hdm05
-    from .synth import write_corpus
+    from .mocap.gait_corpus import write_corpus
 
     spec = _spec(args)
     if name == "demo":
@@ -85,30 +87,6 @@ def _confusion_text(confusion: np.ndarray, labels) -> str:
     return "\n".join(rows)
 
 
-def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion k / n (95% for z = 1.96).
-
-    Unlike the normal approximation it stays inside [0, 1] and keeps its coverage near
-    0% and 100% accuracy, where recognizers on small corpora often are."""
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    den = 1 + z * z / n
-    mid = (p + z * z / (2 * n)) / den
-    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return max(0.0, mid - half), min(1.0, mid + half)
-
-
-def _interval(res) -> tuple[float, float]:
-    n = len(res.predictions)
-    return wilson_interval(round(res.accuracy * n), n)
-
-
-def _recall(confusion: np.ndarray) -> np.ndarray:
-    rows = confusion.sum(axis=1)
-    return np.divide(np.diag(confusion), rows, out=np.zeros(len(rows)), where=rows > 0)
-
-
 def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_name="confusion.png"):
     from . import leave_one_subject_out
     from .render import plot_confusion
@@ -123,7 +101,7 @@ def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_na
         criterion=args.criterion,
         path=args.path,
         every_take=True,
-        progress=not args.quiet,
+        progress=not args.quiet and importlib.util.find_spec("tqdm") is not None,  # an extra
         method=method,
         normalizer=_normalizer(args, corpus),
     )
@@ -142,7 +120,7 @@ def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_na
     )
     print("confusion (rows: true action, columns: recognized action):")
     print(_confusion_text(np.asarray(res.confusion), list(res.classes)))
-    recall = _recall(np.asarray(res.confusion))
+    recall = per_class_recall(np.asarray(res.confusion))
     print("recall: " + ", ".join(f"{c} {100 * r:.0f}%" for c, r in zip(res.classes, recall)))
     out.mkdir(parents=True, exist_ok=True)
     png = out / png_name
@@ -199,7 +177,7 @@ def cmd_evaluate(args) -> int:
         print(f"{args.corpus}: leave-one-subject-out, chance {chance:.1f}%")
         print(f"{'method':<24}{'accuracy':>10}{'95% CI':>14}{'queries':>9}{'seconds':>9}")
         for method, res, sec in rows:
-            lo, hi = _interval(res)
+            lo, hi = accuracy_interval(res)
             print(
                 f"{method:<24}{100 * res.accuracy:>9.1f}%{100 * lo:>7.1f}-{100 * hi:<5.1f}"
                 f"{len(res.predictions):>9d}{sec:>9.2f}"
@@ -227,7 +205,7 @@ def _write_markdown(path: Path, args, corpus, rows, chance: float) -> None:
         "|---|---|---|---|---|",
     ]
     for method, res, sec in rows:
-        lo, hi = _interval(res)
+        lo, hi = accuracy_interval(res)
         lines.append(
             f"| {method} | {100 * res.accuracy:.1f}% | {100 * lo:.1f}-{100 * hi:.1f}% | "
             f"{sec:.1f} | [png]({png_dir}/confusion_{method}.png) |"
@@ -235,7 +213,7 @@ def _write_markdown(path: Path, args, corpus, rows, chance: float) -> None:
     lines += ["", "Per-class recall (%):", "", "| method | " + " | ".join(map(str, classes)) + " |"]
     lines.append("|---|" + "---|" * len(classes))
     for method, res, _ in rows:
-        rec = _recall(np.asarray(res.confusion))
+        rec = per_class_recall(np.asarray(res.confusion))
         lines.append(f"| {method} | " + " | ".join(f"{100 * r:.0f}" for r in rec) + " |")
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "a", encoding="utf-8") as fh:
@@ -273,9 +251,9 @@ def cmd_recognize(args) -> int:
 
 
 def cmd_synthesize(args) -> int:
-    from .bvh import write_bvh
     from .corpus import read_motion
     from .features import features
+    from .mocap.bvh import write_bvh
     from .render import render_side_by_side
     from .synthesis import MultilinearMotionModel, synthesize_motions
 
@@ -372,7 +350,7 @@ def main(argv=None) -> int:
         sp.add_argument(
             "--index", help="index CSV with path,subject,action (paths relative to the folder)"
         )
-        sp.add_argument("--quiet", action="store_true", help="no progress bar")
+        sp.add_argument("--quiet", action="store_true", help="no progress bar (there is none without the optional tqdm)")
 
     d = sub.add_parser("demo", help="synthesize a corpus, evaluate it, draw a query and its match")
     common(d)

@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .asfamc import read_amc, read_asf
-from .bvh import read_bvh
 from .features import FeatureSpec, feature_matrix, feature_names
-from .motion import Motion
+from .mocap.asfamc import read_amc, read_asf
+from .mocap.bvh import read_bvh
+from .mocap.motion import Motion
 
 __all__ = [
     "BANDAI_CONTENTS",

@@ -8,15 +8,20 @@ from collections.abc import Sequence
 import numpy as np
 
 from .features import FeatureSpec, heading_joint
-from .motion import Motion
+from .features.spec import _UP
+from .mocap.motion import Motion
 
 __all__ = ["plot_confusion", "render_side_by_side"]
 
-_UP = {"x": 0, "y": 1, "z": 2}
 
 
 def _pyplot():
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        raise ImportError(
+            "drawing needs matplotlib, an optional dependency: pip install 'mocaptensor[plot]'"
+        ) from None
 
     matplotlib.use("Agg", force=False)  # no display needed; keeps an already chosen backend
     import matplotlib.pyplot as plt

@@ -11,27 +11,26 @@ Vasilescu ("Human Motion Signatures: Analysis, Synthesis, Recognition", ICPR 200
   lambda |p|^2`` (:meth:`~MultilinearMotionModel.signature`), and that person's action b is
   ``Z x1 p x2 U2[b] x3 U3 = B_b p`` (:meth:`~MultilinearMotionModel.synthesize`).
 
-:func:`motion_from_features` turns a feature vector back into a :class:`~mocaptensor.motion.Motion`
+:func:`motion_from_features` turns a feature vector back into a :class:`~mocaptensor.mocap.motion.Motion`
 with a template's skeleton and channels (writable by :func:`mocaptensor.write_bvh`, drawable by
 :func:`mocaptensor.render_side_by_side`); :func:`synthesize_motions` does both steps for one
-input motion. The products here are small (a vector against a T x r1 matrix), so they are NumPy;
-the decomposition is the C library's.
+input motion. The model, its signatures and its synthesis run in the C library
+(``mct_multilinear``, the same model the multilinear recognizer uses); the inverse of the
+features is NumPy.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import operator
 from collections.abc import Sequence
 
 import numpy as np
 
-from .features import FeatureSpec, feature_channels, features, heading_angles, heading_joint
-from .motion import Motion, channel_kind, euler_to_matrix, matrix_to_euler, rotation_about
+from .features import FeatureSpec, features
+from .features.inverse import _check_invertible, motion_from_features
+from .mocap.motion import Motion
 
 __all__ = ["MultilinearMotionModel", "motion_from_features", "synthesize_motions"]
-
-_UP = {"x": 0, "y": 1, "z": 2}
 
 
 # ----------------------------------------------------------------------------------- model
@@ -50,26 +49,28 @@ def _label_index(value, labels: list, what: str) -> int:
     return i % len(labels)
 
 
-def _check_ridge(ridge, what: str = "ridge") -> float:
-    ridge = float(ridge)
-    if not (np.isfinite(ridge) and ridge >= 0.0):
-        raise ValueError(f"{what} must be a finite number >= 0, got {ridge}")
-    return ridge
-
-
 class MultilinearMotionModel:
     """Multilinear (HOSVD) model of a people x actions x motion tensor, for synthesis.
+
+    The Python face of the C library's multilinear model (``mct_multilinear``, the same model
+    that ``MotionRecognizer(method="multilinear")`` recognizes with): the decomposition, the
+    signatures and the synthesis all run there, with one definition of ``ridge``.
 
     Parameters
     ----------
     rank : int or sequence of 3 (int or None), optional
-        Ranks ``(r1, r2, r3)`` kept in the people, action and motion modes, passed to
-        :func:`mocaptensor.hosvd`; None (default) keeps the numerical rank of every mode, so
-        :meth:`reconstruct` is exact.
+        Ranks ``(r1, r2, r3)`` kept in the people, action and motion modes (an int: the same in
+        every mode); None (default) keeps the numerical rank of every mode (singular values above
+        ``rank_tol * sigma_1``), so :meth:`reconstruct` is exact.
     ridge : float
         Default regularization of :meth:`signature`, relative to the data: the penalty is
-        ``lambda |p|^2`` with ``lambda = ridge * |B_a|_F^2 / r1`` (``ridge`` times the mean squared
-        singular value of ``B_a``). 0 (default) is the minimum-norm least-squares solution.
+        ``lambda |p|^2`` with ``lambda = ridge * |Z|_F^2 / (N r1)``, the mean eigenvalue of
+        ``B_a^T B_a`` over the actions (``mct_multilinear_options.ridge``). 0 (default) is the
+        minimum-norm least-squares solution, which synthesis wants: a known person's motion then
+        gives back exactly that person's signature. (Recognition defaults to 1e-6, which only
+        stabilizes rank-deficient bases.)
+    rank_tol : float
+        Relative tolerance of the numerical ranks, in [0, 1).
 
     Attributes
     ----------
@@ -84,9 +85,15 @@ class MultilinearMotionModel:
         ``0 .. N-1``).
     """
 
-    def __init__(self, rank=None, ridge: float = 0.0) -> None:
+    def __init__(self, rank=None, ridge: float = 0.0, rank_tol: float = 1e-10) -> None:
         self.rank = rank
         self.ridge = ridge
+        self.rank_tol = rank_tol
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_models", None)  # handles on the OpenCL device; rebuilt lazily
+        return state
 
     def fit(self, D, people: Sequence | None = None, actions: Sequence | None = None):
         """Decompose the data tensor.
@@ -94,7 +101,7 @@ class MultilinearMotionModel:
         Parameters
         ----------
         D : array_like, shape (M, N, T)
-            ``D[i, j]``: feature vector of person i doing action j.
+            ``D[i, j]``: feature vector of person i doing action j (finite, not all zero).
         people, actions : sequence, optional
             Labels of the M people and N actions (then usable wherever an index is).
 
@@ -102,14 +109,9 @@ class MultilinearMotionModel:
         -------
         self
         """
-        from ._api import hosvd  # the compiled extension, imported only when a model is fitted
-
         D = np.ascontiguousarray(D, dtype=np.float64)
         if D.ndim != 3 or 0 in D.shape:
             raise ValueError(f"D: expected a non-empty (M, N, T) tensor, got shape {D.shape}")
-        if not np.all(np.isfinite(D)):
-            raise ValueError("D: holds non-finite values")
-        _check_ridge(self.ridge)
         m, n, _ = D.shape
         people = list(range(m)) if people is None else list(people)
         actions = list(range(n)) if actions is None else list(actions)
@@ -117,8 +119,12 @@ class MultilinearMotionModel:
             raise ValueError(f"people: expected {m} labels, got {len(people)}")
         if len(actions) != n:
             raise ValueError(f"actions: expected {n} labels, got {len(actions)}")
-        core, factors = hosvd(D, rank=self.rank)
-        u1, u2, u3 = factors
+        for name in ("core_", "factors_", "bases_", "_models"):
+            self.__dict__.pop(name, None)
+        self.D_ = D
+        model = self._model(self.ridge)  # the C library checks D, the ranks and the ridge
+        core = model.core
+        u1, u2, u3 = model.factors
         self.core_ = core
         self.factors_ = [u1, u2, u3]
         # B[a, t, p] = sum_{q, r} Z[p, q, r] U2[a, q] U3[t, r]
@@ -126,6 +132,22 @@ class MultilinearMotionModel:
         self.people_ = people
         self.actions_ = actions
         return self
+
+    def _model(self, ridge):
+        """The compiled model with this ridge (one per ridge value asked for, built once)."""
+        from ._core import Multilinear  # the compiled extension, only when a model is fitted
+        from .options import ranks3
+
+        rank = self.rank
+        if rank is not None and not hasattr(rank, "__len__"):
+            rank = (rank, rank, rank)
+        models = self.__dict__.setdefault("_models", {})
+        ridge = float(ridge)
+        if ridge not in models:
+            models[ridge] = Multilinear(
+                self.D_, ranks3(rank, "rank"), float(self.rank_tol), ridge
+            )
+        return models[ridge]
 
     def _fitted(self) -> None:
         if not hasattr(self, "bases_"):
@@ -173,9 +195,10 @@ class MultilinearMotionModel:
     def signature(self, d, action, ridge: float | None = None) -> np.ndarray:
         """Person signature of a motion of a (new) person in a known action.
 
-        ``p = argmin_p |B_a p - d|^2 + lambda |p|^2``, ``lambda = ridge * |B_a|_F^2 / r1``; with
-        ``ridge = 0`` the minimum-norm least-squares solution. For a known person i,
-        ``d = D[i, a]`` gives ``p = U1[i]`` (full ranks, ``ridge = 0``).
+        ``p = argmin_p |B_a p - d|^2 + lambda |p|^2``, ``lambda = ridge * |Z|_F^2 / (N r1)``;
+        with ``ridge = 0`` the minimum-norm least-squares solution. For a known person i,
+        ``d = D[i, a]`` gives ``p = U1[i]`` (full ranks, ``ridge = 0``). Computed by the C
+        library (``mct_multilinear_recognize``, ``p_a = S_a U3^T d``).
 
         Parameters
         ----------
@@ -192,15 +215,9 @@ class MultilinearMotionModel:
         """
         self._fitted()
         d = self._vector(d, "d")
-        b = self.bases_[_label_index(action, self.actions_, "action")]
-        ridge = _check_ridge(self.ridge if ridge is None else ridge)
-        r1 = b.shape[1]
-        if ridge > 0.0:
-            # Ridge as an augmented least-squares problem [B; sqrt(lambda) I] p = [d; 0].
-            lam = ridge * float(np.sum(b * b)) / r1
-            b = np.concatenate([b, np.sqrt(lam) * np.eye(r1)], axis=0)
-            d = np.concatenate([d, np.zeros(r1)])
-        return np.linalg.lstsq(b, d, rcond=None)[0]
+        a = _label_index(action, self.actions_, "action")
+        model = self._model(self.ridge if ridge is None else ridge)
+        return model.recognize(d[None, :])[1][0, a].copy()
 
     def synthesize(self, signature, action=None) -> np.ndarray:
         """Motion of the person with a given signature: ``Z x1 p x2 U2[b] x3 U3 = B_b p``.
@@ -220,9 +237,15 @@ class MultilinearMotionModel:
         r1 = self.bases_.shape[2]
         if p.shape != (r1,):
             raise ValueError(f"signature: expected shape ({r1},), got {p.shape}")
-        if action is None:
-            return self.bases_ @ p
-        return self.bases_[_label_index(action, self.actions_, "action")] @ p
+        n = len(self.actions_)
+        actions = (
+            np.arange(n, dtype=np.int64)
+            if action is None
+            else np.array([_label_index(action, self.actions_, "action")], dtype=np.int64)
+        )
+        signatures = np.ascontiguousarray(np.broadcast_to(p, (len(actions), r1)))
+        motions = self._model(self.ridge).synthesize(signatures, actions)
+        return motions if action is None else motions[0]
 
     def synthesize_actions(self, d, action, ridge: float | None = None) -> np.ndarray:
         """All N actions of the person who performed `d` as `action`.
@@ -240,287 +263,6 @@ class MultilinearMotionModel:
         ndarray, shape (N, T)
         """
         return self.synthesize(self.signature(d, action, ridge))
-
-
-# ----------------------------------------------------------------------- features -> motion
-#: FeatureSpec fields that motion_from_features knows how to undo; any other field must keep its
-#: default value (features.py may gain options that are not invertible, such as normalizations
-#: with corpus statistics).
-_INVERTIBLE_FIELDS = {
-    "n_frames",
-    "include",
-    "exclude",
-    "positions",
-    "heading",
-    "heading_joint",
-    "up_axis",
-    "representation",
-    "phase",
-    "phase_channel",
-}
-_INVERTIBLE_REPRESENTATIONS = ("euler", "sincos", "rotvec")
-
-
-def _same(a, b) -> bool:
-    try:
-        return bool(a == b)
-    except (TypeError, ValueError):  # arrays and the like
-        return bool(np.array_equal(a, b))
-
-
-def _check_invertible(spec: FeatureSpec) -> None:
-    for f in dataclasses.fields(spec):
-        if f.name in _INVERTIBLE_FIELDS:
-            continue
-        if f.default is not dataclasses.MISSING:
-            default = f.default
-        elif f.default_factory is not dataclasses.MISSING:
-            default = f.default_factory()
-        else:
-            default = dataclasses.MISSING
-        value = getattr(spec, f.name)
-        if default is dataclasses.MISSING or not _same(value, default):
-            raise ValueError(
-                f"FeatureSpec.{f.name}={value!r} is not invertible: motion_from_features can "
-                f"only undo {sorted(_INVERTIBLE_FIELDS)} (leave {f.name} at its default)"
-            )
-    if spec.representation not in _INVERTIBLE_REPRESENTATIONS:
-        raise ValueError(
-            f"FeatureSpec.representation={spec.representation!r} is not invertible by "
-            f"motion_from_features (supported: {', '.join(_INVERTIBLE_REPRESENTATIONS)})"
-        )
-
-
-def _resample_rows(values: np.ndarray, n: int) -> np.ndarray:
-    """Linear interpolation of (F, D) rows on normalized time (first row at 0, last at 1)."""
-    f = values.shape[0]
-    if f == n:
-        return values.copy()
-    if f == 1:
-        return np.repeat(values, n, axis=0)
-    pos = np.linspace(0.0, f - 1.0, n)
-    i0 = np.minimum(np.floor(pos).astype(np.intp), f - 2)
-    w = (pos - i0)[:, None]
-    return values[i0] * (1.0 - w) + values[i0 + 1] * w
-
-
-def _rotvec_to_matrix(v: np.ndarray) -> np.ndarray:
-    """Rotation matrices of rotation vectors (axis * angle), shape (F, 3) -> (F, 3, 3)."""
-    angle = np.linalg.norm(v, axis=1)
-    w = np.cos(0.5 * angle)
-    # sin(angle / 2) / angle without the 0 / 0: np.sinc(x) = sin(pi x) / (pi x).
-    x, y, z = (v * (0.5 * np.sinc(0.5 * angle / np.pi))[:, None]).T
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=1,
-    )
-
-
-def _rotation_columns(motion: Motion, joint: int) -> list[int]:
-    sk = motion.skeleton
-    start = sk.channel_slice(joint).start
-    return [
-        start + k
-        for k, c in enumerate(sk.joints[joint].channels)
-        if channel_kind(c)[0] == "rotation"
-    ]
-
-
-def _fill_frames(template: Motion, n: int, fill: str) -> np.ndarray:
-    """Values of every channel before the features are written: the template's, resampled to n
-    frames (rotations unwrapped first), or the rest pose."""
-    sk = template.skeleton
-    kinds = [channel_kind(c.rsplit(".", 1)[1]) for c in template.channels]
-    rot = np.array([k == "rotation" for k, _ in kinds])
-    if fill == "template":
-        values = template.frames.copy()
-        full_turn = 360.0 if sk.angle_unit == "deg" else 2.0 * np.pi
-        values[:, rot] = np.unwrap(values[:, rot], axis=0, period=full_turn)
-        return _resample_rows(values, n)
-    rest = np.zeros(len(template.channels))
-    if sk.position_channels == "replace":
-        c = 0
-        for joint in sk.joints:
-            for name in joint.channels:
-                kind, axis = channel_kind(name)
-                if kind == "position":
-                    rest[c] = joint.offset[axis]
-                c += 1
-    return np.repeat(rest[None, :], n, axis=0)
-
-
-def _parse_columns(template: Motion, names: list[str], representation: str):
-    """Where each feature column goes: lists of (d, channel), (d_sin, d_cos, channel) and
-    {joint: [d_x, d_y, d_z]}."""
-    sk = template.skeleton
-    index = {c: k for k, c in enumerate(template.channels)}
-    direct, sincos, rotvec = [], {}, {}
-    for d, name in enumerate(names):
-        if representation == "rotvec" and name[-9:-1] == ".rotvec_" and name[-1] in "xyz":
-            j = sk.index(name[:-9])
-            rotvec.setdefault(j, [None, None, None])["xyz".index(name[-1])] = d
-            continue
-        if representation == "sincos" and name.endswith((".sin", ".cos")):
-            c = index.get(name[:-4])
-            if c is not None:
-                sincos.setdefault(c, [None, None])[name.endswith(".cos")] = d
-                continue
-        if name not in index:
-            raise ValueError(f"feature channel {name!r} has no inverse in motion_from_features")
-        direct.append((d, index[name]))
-    for what, table in (("sin/cos", sincos), ("rotvec", rotvec)):
-        for key, ds in table.items():
-            if None in ds:
-                raise ValueError(f"feature channels: incomplete {what} group for {key!r}")
-    return direct, [(s, c, ch) for ch, (s, c) in sincos.items()], rotvec
-
-
-def motion_from_features(
-    vector,
-    template: Motion,
-    spec: FeatureSpec | None = None,
-    n_frames: int | None = None,
-    frame_rate: float | None = None,
-    fill: str = "template",
-) -> Motion:
-    """Turn a feature vector back into a motion (inverse of :func:`mocaptensor.features`).
-
-    The steps of the feature transform are undone in reverse: the representation (``"euler"``
-    radians back to the file's unit; ``"sincos"`` pairs by ``atan2``; ``"rotvec"`` by the
-    exponential map and Euler angles in each joint's own order and convention), the time
-    normalization (linear resampling from ``spec.n_frames`` to `n_frames` frames), and the heading
-    removal (the heading joint is turned back about the vertical by the template's heading: its
-    circular mean, first-frame or per-frame heading as ``spec.heading`` says). What the features
-    drop is filled from `fill`: the root translation (the position channels of the heading joint
-    and its ancestors), non-root position channels unless ``spec.positions``, channels left out by
-    ``include``/``exclude`` and ASF length dofs. Joints above an automatically chosen heading joint
-    (rotation identically zero in the template) get rotation 0. Phase alignment is a circular time
-    shift that the features do not record: the result is the aligned motion.
-
-    Round trip: for ``f = features(m, spec)`` and ``n_frames = spec.n_frames``,
-    ``features(motion_from_features(f, m, spec, n_frames), spec) == f`` up to rounding when `m`
-    has ``spec.n_frames`` frames, or, for any `m`, with ``heading=None`` or ``"initial"`` (or
-    ``"per_frame"`` with ``"rotvec"``). The circular-mean heading is computed before resampling,
-    so on the ``spec.n_frames`` samples it is only nearly zero and the features of the result then
-    differ by that small turn. With phase alignment the result's first frame is another frame of
-    the cycle, which changes an ``"initial"`` heading and may change the branch of a rotation
-    vector at the wrap-around.
-
-    Parameters
-    ----------
-    vector : array_like, shape (spec.n_frames * D,)
-        Frame-major feature vector, D = ``len(feature_channels(template, spec))``.
-    template : Motion
-        Supplies the skeleton and channels of the result, the heading joint, and, with
-        ``fill="template"``, the heading and the dropped channels (resampled in normalized time).
-    spec : FeatureSpec, optional
-        The spec the vector was made with; default ``FeatureSpec()``.
-    n_frames : int, optional
-        Frames of the result; default ``template.n_frames``.
-    frame_rate : float, optional
-        Frames per second of the result; default: the rate at which `n_frames` frames last as
-        long as the template (the template's rate when `n_frames` is its frame count).
-    fill : {"template", "rest"}
-        ``"template"``: the dropped channels and the heading come from the template. ``"rest"``:
-        position channels at the skeleton's rest offsets (BVH) or 0 (ASF), other dropped
-        channels 0 and heading 0, so the figure moves on the spot at its rest position, facing the
-        heading-removed direction.
-
-    Returns
-    -------
-    Motion
-        ``template.channels`` and ``template.skeleton``; ``source`` None.
-
-    Raises
-    ------
-    ValueError
-        For a vector of the wrong size or with non-finite values, a spec option that cannot be
-        undone (named), or a bad `n_frames`, `frame_rate` or `fill`.
-    """
-    spec = FeatureSpec() if spec is None else spec
-    _check_invertible(spec)
-    if fill not in ("template", "rest"):
-        raise ValueError(f"fill must be 'template' or 'rest', got {fill!r}")
-    n_out = template.n_frames if n_frames is None else operator.index(n_frames)
-    if n_out < 1:
-        raise ValueError(f"n_frames must be >= 1, got {n_out}")
-    if frame_rate is None:
-        if n_out == template.n_frames or template.n_frames < 2:
-            frame_rate = template.frame_rate
-        else:
-            frame_rate = max(n_out - 1, 1) / template.duration
-    names = feature_channels(template, spec)
-    x = np.asarray(vector, dtype=np.float64)
-    if x.shape != (spec.n_frames * len(names),):
-        raise ValueError(
-            f"vector: expected shape ({spec.n_frames * len(names)},) = n_frames {spec.n_frames} x "
-            f"{len(names)} feature channels of the template, got {x.shape}"
-        )
-    if not np.all(np.isfinite(x)):
-        raise ValueError("vector: holds non-finite values")
-    x = _resample_rows(x.reshape(spec.n_frames, len(names)), n_out)
-
-    sk = template.skeleton
-    unit = 180.0 / np.pi if sk.angle_unit == "deg" else 1.0
-    frames = _fill_frames(template, n_out, fill)
-    direct, sincos, rotvec = _parse_columns(template, names, spec.representation)
-    for d, c in direct:
-        is_rot = channel_kind(template.channels[c].rsplit(".", 1)[1])[0] == "rotation"
-        frames[:, c] = x[:, d] * unit if is_rot else x[:, d]
-    for s, c, ch in sincos:
-        frames[:, ch] = np.unwrap(np.arctan2(x[:, s], x[:, c])) * unit
-    for j, ds in rotvec.items():
-        joint = sk.joints[j]
-        angles = matrix_to_euler(_rotvec_to_matrix(x[:, ds]), joint.rotation_order, sk.euler)
-        frames[:, _rotation_columns(template, j)] = np.unwrap(angles, axis=0) * unit
-
-    hj = heading_joint(template, spec)
-    ancestors = []
-    p = sk.joints[hj].parent
-    while p >= 0:
-        ancestors.append(p)
-        p = sk.joints[p].parent
-    if spec.heading_joint is None:
-        for a in ancestors:  # identically zero in the template, which is why hj was chosen
-            frames[:, _rotation_columns(template, a)] = 0.0
-    if spec.heading is not None and fill == "template":
-        _restore_heading(template, spec, hj, frames, unit)
-    return Motion(template.channels, frames, frame_rate, sk, None)
-
-
-def _restore_heading(
-    template: Motion, spec: FeatureSpec, hj: int, frames: np.ndarray, unit: float
-) -> None:
-    """Turn the heading joint back about the vertical by the template's heading (in place)."""
-    n = frames.shape[0]
-    h = heading_angles(template, spec)
-    if spec.heading == "mean":
-        theta = np.full(n, np.arctan2(np.mean(np.sin(h)), np.mean(np.cos(h))))
-    elif spec.heading == "initial":
-        theta = np.full(n, h[0])
-    else:  # "per_frame"
-        theta = _resample_rows(np.unwrap(h)[:, None], n)[:, 0]
-    sk = template.skeleton
-    joint = sk.joints[hj]
-    cols = _rotation_columns(template, hj)
-    if joint.parent >= 0:
-        parent = sk.global_transforms(frames)[0][:, joint.parent]
-    else:
-        parent = np.broadcast_to(np.eye(3), (n, 3, 3))
-    # features: N = parent^T R_up(-theta) parent L (L with the ASF axis, C M C^T); undo it.
-    local = euler_to_matrix(frames[:, cols] / unit, joint.rotation_order, sk.euler)
-    if joint.axis is not None:
-        local = joint.axis @ local @ joint.axis.T
-    parent_t = np.swapaxes(parent, -1, -2)
-    local = parent_t @ rotation_about(_UP[spec.up_axis], theta) @ parent @ local
-    if joint.axis is not None:
-        local = joint.axis.T @ local @ joint.axis
-    angles = matrix_to_euler(local, joint.rotation_order, sk.euler)
-    frames[:, cols] = np.unwrap(angles, axis=0) * unit
 
 
 def synthesize_motions(

@@ -1,4 +1,4 @@
-set(MCT_C_TESTS context tensor hosvd recognize errors secular methods)
+set(MCT_C_TESTS context tensor hosvd recognize errors secular multilinear nearest loso)
 foreach(t ${MCT_C_TESTS})
   add_executable(test_${t} test_${t}.c)
   target_link_libraries(test_${t} PRIVATE mocaptensor_static)
@@ -7,24 +7,20 @@ foreach(t ${MCT_C_TESTS})
   set_tests_properties(c_${t} PROPERTIES ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
 endforeach()
 
-# Error paths leave no leak: test_errors under valgrind, when it is installed.
+# Error paths leave no leak: the tests that include error paths run under valgrind too, when
+# it is installed: test_errors (tensor, HOSVD, recognizer) and the methods' tests
+# (lib/multilinear.c, nearest.c, loso.c; together about 35 s under valgrind).
 find_program(VALGRIND valgrind)
 if(VALGRIND)
-  add_test(NAME c_errors_valgrind
-           COMMAND ${VALGRIND} --quiet --leak-check=full --errors-for-leak-kinds=definite,indirect
-                   --error-exitcode=3 --suppressions=${CMAKE_CURRENT_SOURCE_DIR}/valgrind.supp
-                   $<TARGET_FILE:test_errors>)
-  set_tests_properties(c_errors_valgrind PROPERTIES
-    ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache;OPENBLAS_NUM_THREADS=1"
-    TIMEOUT 600)
-  # the methods' tests include their error paths (lib/methods.c); about 35 s under valgrind
-  add_test(NAME c_methods_valgrind
-           COMMAND ${VALGRIND} --quiet --leak-check=full --errors-for-leak-kinds=definite,indirect
-                   --error-exitcode=3 --suppressions=${CMAKE_CURRENT_SOURCE_DIR}/valgrind.supp
-                   $<TARGET_FILE:test_methods>)
-  set_tests_properties(c_methods_valgrind PROPERTIES
-    ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache;OPENBLAS_NUM_THREADS=1"
-    TIMEOUT 600)
+  foreach(t errors multilinear nearest loso)
+    add_test(NAME c_${t}_valgrind
+             COMMAND ${VALGRIND} --quiet --leak-check=full --errors-for-leak-kinds=definite,indirect
+                     --error-exitcode=3 --suppressions=${CMAKE_CURRENT_SOURCE_DIR}/valgrind.supp
+                     $<TARGET_FILE:test_${t}>)
+    set_tests_properties(c_${t}_valgrind PROPERTIES
+      ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache;OPENBLAS_NUM_THREADS=1"
+      TIMEOUT 600)
+  endforeach()
 endif()
 
 # The README's C example, extracted at configure time, compiled and run.

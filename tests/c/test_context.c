@@ -11,19 +11,17 @@ static void write_file(const char *path, const char *text) {
     fclose(f);
 }
 
-int main(void) {
+/* default: first device with fp64, its info, and the device list that includes it */
+static void default_device(mct_device_info *info) {
     char detail[4096];
     mct_context *ctx = NULL;
-
-    /* default: first device with fp64 */
     CHECK(mct_context_create(NULL, &ctx, detail, sizeof detail) == MCT_OK, "default: %s", detail);
-    mct_device_info info;
-    CHECK(mct_context_device_info(ctx, &info) == MCT_OK, "device info");
-    CHECK(strlen(info.platform) > 0 && strlen(info.device) > 0, "names");
-    CHECK(strstr(info.version, "OpenCL") == info.version, "version '%s'", info.version);
-    CHECK(info.compute_units >= 1 && info.global_mem_bytes > 0, "units and memory");
+    CHECK(mct_context_device_info(ctx, info) == MCT_OK, "device info");
+    CHECK(strlen(info->platform) > 0 && strlen(info->device) > 0, "names");
+    CHECK(strstr(info->version, "OpenCL") == info->version, "version '%s'", info->version);
+    CHECK(info->compute_units >= 1 && info->global_mem_bytes > 0, "units and memory");
     CHECK(strcmp(mct_context_last_error(ctx), "") == 0, "no error after create");
-    printf("device: %s / %s / %s\n", info.platform, info.device, info.version);
+    printf("device: %s / %s / %s\n", info->platform, info->device, info->version);
 
     /* the listed devices include the chosen one */
     size_t count = 0;
@@ -32,17 +30,21 @@ int main(void) {
     size_t count2 = 0;
     CHECK(mct_list_devices(all, count, &count2) == MCT_OK && count2 == count, "list");
     int found = 0;
-    for (size_t k = 0; k < count; k++) found |= strcmp(all[k].device, info.device) == 0;
+    for (size_t k = 0; k < count; k++) found |= strcmp(all[k].device, info->device) == 0;
     CHECK(found, "chosen device is listed");
     free(all);
     CHECK(mct_list_devices(NULL, 1, &count) == MCT_ERR_INVALID_ARG, "list with NULL and cap 1");
     mct_context_destroy(ctx);
-    ctx = NULL;
+}
 
-    /* options select by substring, case-insensitive */
+/* options select by substring, case-insensitive; the environment variable, and options
+ * taking precedence over it */
+static void device_choice(const mct_device_info *info) {
+    char detail[4096];
+    mct_context *ctx = NULL;
     mct_context_options o = mct_context_options_default();
     char sub[8] = {0};
-    memcpy(sub, info.device, 3);
+    memcpy(sub, info->device, 3);
     for (char *p = sub; *p; p++) *p = (char)(*p >= 'a' && *p <= 'z' ? *p - 32 : *p);
     o.device = sub;
     CHECK(mct_context_create(&o, &ctx, detail, sizeof detail) == MCT_OK, "device '%s': %s", sub,
@@ -54,7 +56,6 @@ int main(void) {
     CHECK(s == MCT_ERR_NO_DEVICE && ctx == NULL, "missing device -> %s", mct_status_string(s));
     CHECK(strstr(detail, "no-such-device-xyz") != NULL, "detail names the request: %s", detail);
 
-    /* the environment variable, and options taking precedence over it */
     setenv("MCT_DEVICE", "nowhere:nothing", 1);
     s = mct_context_create(NULL, &ctx, detail, sizeof detail);
     CHECK(s == MCT_ERR_NO_DEVICE, "MCT_DEVICE mismatch -> %s", mct_status_string(s));
@@ -62,13 +63,18 @@ int main(void) {
     s = mct_context_create(&o, &ctx, detail, sizeof detail);
     CHECK(s == MCT_OK, "options override MCT_DEVICE: %s", detail);
     mct_context_destroy(ctx);
-    ctx = NULL;
     unsetenv("MCT_DEVICE");
+}
 
-    /* a kernel folder that is missing, then one whose kernel does not compile */
+/* a kernel folder that is missing, then one whose kernel does not compile, then the source
+ * tree's */
+static void kernel_folders(void) {
+    char detail[4096];
+    mct_context *ctx = NULL;
+    mct_status s;
     char dir[] = "/tmp/mct_kernels_XXXXXX";
     CHECK(mkdtemp(dir) != NULL, "mkdtemp");
-    o = mct_context_options_default();
+    mct_context_options o = mct_context_options_default();
     o.kernel_dir = "/nonexistent/kernels";
     CHECK(mct_context_create(&o, &ctx, detail, sizeof detail) == MCT_OK, "create with kernel_dir");
     const size_t shape[2] = {3, 4};
@@ -84,7 +90,8 @@ int main(void) {
     snprintf(path, sizeof path, "%s/common.cl", dir);
     write_file(path, "#pragma OPENCL EXTENSION cl_khr_fp64 : enable\ntypedef double real;\n");
     snprintf(path, sizeof path, "%s/unfold.cl", dir);
-    write_file(path, "__kernel void unfold_permute(__global real *a) { a[0] = undeclared_name; }\n");
+    write_file(path,
+               "__kernel void unfold_permute(__global real *a) { a[0] = undeclared_name; }\n");
     o.kernel_dir = dir;
     CHECK(mct_context_create(&o, &ctx, detail, sizeof detail) == MCT_OK, "create with bad dir");
     s = mct_unfold(ctx, x, shape, 2, 0, MCT_UNFOLD_NUMPY, y);
@@ -101,7 +108,6 @@ int main(void) {
     unlink(path);
     rmdir(dir);
 
-    /* a good kernel folder (the source tree's) works */
     o.kernel_dir = MCT_SOURCE_KERNELS;
     CHECK(mct_context_create(&o, &ctx, detail, sizeof detail) == MCT_OK, "source kernel dir");
     double xs[12];
@@ -109,8 +115,10 @@ int main(void) {
     CHECK_OK(ctx, mct_unfold(ctx, xs, shape, 2, 1, MCT_UNFOLD_NUMPY, y));
     CHECK(y[1] == 4 && y[3] == 1 && y[4] == 5, "transpose via kernel dir");
     mct_context_destroy(ctx);
+}
 
-    /* status strings: one per code, never NULL */
+/* status strings: one per code, never NULL */
+static void status_strings(void) {
     for (int c = 0; c >= -10; c--) {
         const char *t = mct_status_string((mct_status)c);
         CHECK(t && strlen(t) > 0 && strcmp(t, "unknown status") != 0, "string for %d", c);
@@ -121,5 +129,13 @@ int main(void) {
     CHECK(strcmp(mct_version_string(), "0.1.0") == 0, "version %s", mct_version_string());
     mct_context_destroy(NULL); /* accepts NULL */
     CHECK(strcmp(mct_context_last_error(NULL), "") == 0, "last_error(NULL)");
+}
+
+int main(void) {
+    mct_device_info info;
+    default_device(&info);
+    device_choice(&info);
+    kernel_folders();
+    status_strings();
     return test_report("test_context");
 }

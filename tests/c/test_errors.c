@@ -1,25 +1,16 @@
-/* test_errors.c - every error path returns its status (run under valgrind by ctest when present). */
+/* test_errors.c - every error path of the tensor operations, the HOSVD and the recognizer
+ * returns its status (run under valgrind by ctest when present). */
 #include "testutil.h"
 
 #include <stdint.h>
 
-#define EXPECT(call, want)                                                                         \
-    do {                                                                                           \
-        mct_status s_ = (call);                                                                    \
-        CHECK(s_ == (want), "%s -> %s, want %s (%s)", #call, mct_status_string(s_),                \
-              mct_status_string(want), mct_context_last_error(ctx));                               \
-    } while (0)
+static const size_t shape[3] = {3, 4, 5}, zero[3] = {3, 0, 5}, huge[3] = {SIZE_MAX / 2, 3, 2};
+static const size_t nine[9] = {1, 1, 1, 1, 1, 1, 1, 1, 1};
 
-int main(void) {
-    mct_context *ctx = test_context();
-    const size_t shape[3] = {3, 4, 5}, zero[3] = {3, 0, 5}, huge[3] = {SIZE_MAX / 2, 3, 2};
-    const size_t nine[9] = {1, 1, 1, 1, 1, 1, 1, 1, 1};
-    double x[60], y[256];
-    for (int k = 0; k < 60; k++) x[k] = k;
+static void tensor_errors(mct_context *ctx, const double *x, double *y) {
     double u[64] = {0};
     const double *us[1] = {u};
     size_t mode0 = 0, rows1 = 2;
-
     EXPECT(mct_unfold(NULL, x, shape, 3, 0, MCT_UNFOLD_NUMPY, y), MCT_ERR_INVALID_ARG);
     EXPECT(mct_unfold(ctx, NULL, shape, 3, 0, MCT_UNFOLD_NUMPY, y), MCT_ERR_INVALID_ARG);
     EXPECT(mct_unfold(ctx, x, NULL, 3, 0, MCT_UNFOLD_NUMPY, y), MCT_ERR_INVALID_ARG);
@@ -54,8 +45,9 @@ int main(void) {
     EXPECT(mct_unfolding_gram(ctx, NULL, shape, 3, 0, y), MCT_ERR_INVALID_ARG);
     EXPECT(mct_fibre_gram(ctx, x, zero, 3, 0, y), MCT_ERR_INVALID_ARG);
     EXPECT(mct_fibre_gram(ctx, x, shape, 3, 0, NULL), MCT_ERR_INVALID_ARG);
+}
 
-    /* HOSVD */
+static void hosvd_errors(mct_context *ctx, const double *x, double *y) {
     mct_hosvd *h = (mct_hosvd *)&h; /* must be reset to NULL on failure */
     size_t big[3] = {4, 1, 1}, ok[3] = {3, 4, 5};
     mct_hosvd_options o = mct_hosvd_options_default();
@@ -86,8 +78,9 @@ int main(void) {
     EXPECT(mct_hosvd_reconstruct(ctx, h, NULL), MCT_ERR_INVALID_ARG);
     mct_hosvd_destroy(h);
     mct_hosvd_destroy(NULL);
+}
 
-    /* recognizer */
+static void recognizer_errors(mct_context *ctx, const double *x, double *y) {
     mct_recognizer *r = (mct_recognizer *)&r;
     mct_recognizer_options ro = mct_recognizer_options_default();
     EXPECT(mct_recognizer_create(ctx, NULL, 3, 4, 5, &ro, &r), MCT_ERR_INVALID_ARG);
@@ -115,9 +108,16 @@ int main(void) {
     double acc;
     EXPECT(mct_leave_one_subject_out(ctx, x, 1, 4, 15, NULL, &acc, NULL, NULL),
            MCT_ERR_INVALID_ARG);
-    EXPECT(mct_leave_one_subject_out(ctx, x, 3, 4, 5, NULL, NULL, NULL, NULL),
-           MCT_ERR_INVALID_ARG);
+    EXPECT(mct_leave_one_subject_out(ctx, x, 3, 4, 5, NULL, NULL, NULL, NULL), MCT_ERR_INVALID_ARG);
+}
 
+int main(void) {
+    mct_context *ctx = test_context();
+    double x[60], y[256];
+    for (int k = 0; k < 60; k++) x[k] = k;
+    tensor_errors(ctx, x, y);
+    hosvd_errors(ctx, x, y);
+    recognizer_errors(ctx, x, y);
     mct_context_destroy(ctx);
     return test_report("test_errors");
 }

@@ -84,8 +84,8 @@ static void check(mct_context *ctx, const size_t *shape, size_t order, mct_facto
             }
             double nrm = sqrt(slice_dot(z, r, order, n, a, a));
             if (fabs(nrm - sv[a]) > dev) dev = fabs(nrm - sv[a]);
-            CHECK(nrm <= prev * (1 + 1e-12), "%s: mode %zu slice norms not ordered at %zu", name,
-                  n, a);
+            CHECK(nrm <= prev * (1 + 1e-12), "%s: mode %zu slice norms not ordered at %zu", name, n,
+                  a);
             prev = nrm;
         }
         CHECK(off <= 1e-12 * znorm, "%s: mode %zu slices not orthogonal (%.3g)", name, n, off);
@@ -140,8 +140,8 @@ static void truncation(mct_context *ctx) {
                 for (size_t p = 0; p < 2; p++)
                     for (size_t q = 0; q < 3; q++)
                         for (size_t w = 0; w < 2; w++)
-                            s += g[(p * 3 + q) * 2 + w] * a[i * 2 + p] * b[j * 3 + q] *
-                                 c[t * 2 + w];
+                            s +=
+                                g[(p * 3 + q) * 2 + w] * a[i * 2 + p] * b[j * 3 + q] * c[t * 2 + w];
                 x[(i * 5 + j) * 40 + t] = s;
             }
     mct_hosvd_options o = mct_hosvd_options_default();

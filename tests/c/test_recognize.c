@@ -67,8 +67,7 @@ static void fast_vs_literal(size_t m, size_t n, size_t t, size_t nq, double tol,
         scores(d, m, n, t, q, nq, MCT_PATH_SVD, (mct_criterion)crit, es, bs);
         double e2 = entry_rel(es, el, nq * K);
         CHECK(e2 <= tol, "%s crit %d: svd vs literal %.3g > %.1g", what, crit, e2, tol);
-        CHECK(same_best(bs, bl, el, nq, n, K, tol), "%s crit %d: svd argmin differs", what,
-              crit);
+        CHECK(same_best(bs, bl, el, nq, n, K, tol), "%s crit %d: svd argmin differs", what, crit);
         /* the other place for the products: the device when AUTO chose the host, or back */
         mct_device_info info;
         mct_context_device_info(ctx, &info);
@@ -118,7 +117,7 @@ static void self_and_continuity(void) {
 static void degenerate(void) {
     size_t m = 4, n = 3, t = 30, K = m * n;
     double *d = rand_array(K * t);
-    memcpy(d + 1 * n * t, d, n * t * sizeof(double)); /* subject 1 == subject 0 */
+    memcpy(d + 1 * n * t, d, n * t * sizeof(double));            /* subject 1 == subject 0 */
     for (size_t s = 0; s < t; s++) d[(2 * n + 2) * t + s] = 0.5; /* a constant motion */
     mct_recognizer_options o = mct_recognizer_options_default();
     mct_recognizer *r = NULL;
@@ -140,8 +139,8 @@ static void loso(void) {
         for (size_t j = 0; j < n; j++)
             for (size_t s = 0; s < t; s++)
                 d[(i * n + j) * t + s] =
-                    (1.0 + 0.2 * (double)i) * sin((double)(j + 1) * 6.2831853 * (double)s / (double)t +
-                                                  (double)j);
+                    (1.0 + 0.2 * (double)i) *
+                    sin((double)(j + 1) * 6.2831853 * (double)s / (double)t + (double)j);
     double acc = -1;
     size_t conf[16], pred[40];
     CHECK_OK(ctx, mct_leave_one_subject_out(ctx, d, m, n, t, NULL, &acc, conf, pred));
@@ -240,8 +239,7 @@ static void blas_threads(int blas0) {
     CHECK(after == 2, "OpenBLAS threads after a 2-worker recognition: %d, set 2", after);
     double x = entry_rel(e1, e2, nq * K);
     /* not bitwise: with one worker OpenBLAS keeps its 2 threads, which changes rounding */
-    CHECK(x <= 1e-12 && !memcmp(b1, b2, sizeof b1), "1 vs 2 workers: scores differ by %.3g",
-          x);
+    CHECK(x <= 1e-12 && !memcmp(b1, b2, sizeof b1), "1 vs 2 workers: scores differ by %.3g", x);
     printf("blas threads: OpenBLAS at %d after a 2-worker recognition; 1 vs 2 workers %.2e\n",
            after, x);
     free(d);

@@ -156,8 +156,8 @@ static void check_downdate(const char *name, size_t n, const double *s, const do
         dd[i] = s[0] / s[i];
         zz[i] = q[i] * dd[i]; /* l = row 0 of q */
     }
-    int info = mct_rank1_svd_ex(n, dd, zz, u0 > 0 ? 1.0 / (u0 * u0) : INFINITY, 1, tau, x, 1,
-                                NULL, work, iwork);
+    int info = mct_rank1_svd_ex(n, dd, zz, u0 > 0 ? 1.0 / (u0 * u0) : INFINITY, 1, tau, x, 1, NULL,
+                                work, iwork);
     CHECK(info == 0, "%s: info %d", name, info);
     for (size_t c = 0; c < n; c++) w[c] = s[0] / tau[n - 1 - c];
     for (size_t i = 0; i < n; i++)
@@ -235,8 +235,10 @@ static void downdate_cases(void) {
                     s[i] = kind == 0 ? 1.0 + 2.0 * (double)(n - i) / (double)n
                                      : pow(10.0, -dec[kind] * (double)i / (double)(n - 1));
                 snprintf(name, sizeof name, "downdate n=%zu p=%zu, %s", n, p,
-                         kind == 0 ? "flat" : kind == 1 ? "3 decades" : kind == 2 ? "6 decades"
-                                                                                    : "12 decades");
+                         kind == 0   ? "flat"
+                         : kind == 1 ? "3 decades"
+                         : kind == 2 ? "6 decades"
+                                     : "12 decades");
                 check_downdate(name, n, s, q, p, p ? u0 : 0.0, kind ? 1e-11 : 0);
                 /* deflation: l with zeros (q's row 0 rotated into two columns), and
                  * equal values */

@@ -30,6 +30,15 @@ static int g_failures = 0, g_checks = 0;
               mct_context_last_error(ctx));                                                        \
     } while (0)
 
+/* call returns the status want; the message names the call and the context's detail (a
+ * variable `ctx` must be in scope) */
+#define EXPECT(call, want)                                                                         \
+    do {                                                                                           \
+        mct_status s_ = (call);                                                                    \
+        CHECK(s_ == (want), "%s -> %s, want %s (%s)", #call, mct_status_string(s_),                \
+              mct_status_string(want), mct_context_last_error(ctx));                               \
+    } while (0)
+
 static int test_report(const char *name) {
     printf("%s: %d checks, %d passed, %d failed\n", name, g_checks, g_checks - g_failures,
            g_failures);
@@ -72,6 +81,12 @@ static mct_context *test_context(void) {
         exit(1);
     }
     return ctx;
+}
+
+static double dot(const double *a, const double *b, size_t n) {
+    double s = 0;
+    for (size_t k = 0; k < n; k++) s += a[k] * b[k];
+    return s;
 }
 
 static size_t prod(const size_t *s, size_t n) {

@@ -1,7 +1,7 @@
 """Test setup: make the pure-Python modules of python/mocaptensor importable.
 
 If no ``mocaptensor`` is importable (not installed), the source folder ``python/`` goes first on
-``sys.path``. The data tests import the modules directly (``mocaptensor.bvh`` ...), never the
+``sys.path``. The data tests import the modules directly (``mocaptensor.mocap.bvh`` ...), never the
 compiled ``mocaptensor._core``.
 """
 

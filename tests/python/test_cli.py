@@ -18,12 +18,12 @@ import sys
 import pytest
 
 import mocaptensor as mct
-from mocaptensor.bvh import write_bvh
 from mocaptensor.cli import main
 from mocaptensor.corpus import load_corpus, read_motion
 from mocaptensor.features import FeatureSpec, features
-from mocaptensor.motion import Motion
-from mocaptensor.synth import write_corpus
+from mocaptensor.mocap.bvh import write_bvh
+from mocaptensor.mocap.gait_corpus import write_corpus
+from mocaptensor.mocap.motion import Motion
 
 PNG = b"\x89PNG\r\n\x1a\n"
 PATTERN = "{subject}_{action}.bvh"
@@ -284,16 +284,6 @@ def test_python_m_without_a_usable_device(corpus_dir, tmp_path):
     assert re.fullmatch(r"mocaptensor: .*no OpenCL device matches.*no-such-device.*\n", p.stderr)
 
 
-def test_wilson_interval_known_values():
-    from mocaptensor.cli import wilson_interval
-
-    lo, hi = wilson_interval(5, 10)
-    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
-    lo, hi = wilson_interval(0, 10)  # stays inside [0, 1], unlike p +- z sqrt(p(1-p)/n)
-    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
-    assert wilson_interval(10, 10)[1] == 1.0 and wilson_interval(0, 0) == (0.0, 1.0)
-
-
 def test_evaluate_all_writes_markdown_with_command_recall_and_interval(tmp_path, capsys):
     md = tmp_path / "r.md"
     argv = ["evaluate", "demo", "--people", "4", "--frames", "16", "--method", "all", "--quiet",
@@ -330,7 +320,7 @@ def test_evaluate_feature_options_reach_the_features(tmp_path, capsys):
 
 
 def test_features_preset_recognition(tmp_path, capsys):
-    from mocaptensor.presets import preset
+    from mocaptensor.features import preset
 
     spec, norm = preset("recognition")
     assert (spec.representation, spec.summary, spec.n_frames) == (

@@ -1,7 +1,8 @@
 """Tests of the recognizers beyond the paper: multilinear, multilinear projection, nearest
-neighbour, nearest class mean and PCA (lib/methods.c through mocaptensor._core).
+neighbour, nearest class mean and PCA (lib/multilinear.c, lib/nearest.c through mocaptensor._core,
+and their adapters in mocaptensor.recognition.methods).
 
-The C library is compared with the NumPy references of mocaptensor.reference at 1e-10
+The C library is compared with the NumPy references of mocaptensor.testing.reference at 1e-10
 (residuals and distances relative to the largest |d|^2 of the queries, the rest relative to
 the largest entry); then MotionRecognizer's fit / predict / score and leave_one_subject_out are
 checked for every method. The tests import the installed package (``pip install .`` first).
@@ -17,9 +18,10 @@ import numpy as np
 import pytest
 
 import mocaptensor as mct
-from mocaptensor import _core
-from mocaptensor import reference as ref
-from mocaptensor.recognizer import METHODS
+from mocaptensor import _core, options
+from mocaptensor.recognition import METHODS
+from mocaptensor.recognition.methods import ADAPTERS
+from mocaptensor.testing import reference_methods as refm
 
 _ROOT = pathlib.Path(__file__).resolve().parents[2]
 os.environ.setdefault("POCL_CACHE_DIR", str(_ROOT / "build" / "pocl-cache-python"))
@@ -38,6 +40,16 @@ def _close(a, b, scale=None, tol=TOL):
     assert err <= tol, f"max error {err:.3g} > {tol:g}"
 
 
+def _multilinear(D, ranks=None, rank_tol=1e-10, ridge=1e-6):
+    """The compiled model as the adapters build it (options parsed in Python, numbers in C)."""
+    return _core.Multilinear(D, options.ranks3(ranks), rank_tol, ridge)
+
+
+def _nearest(X, labels, method="nearest", pca_rank=0, pca_energy=0.99):
+    method = options.choose(options.METHODS, method, "method")
+    return _core.Nearest(X, labels, method, pca_rank, pca_energy)
+
+
 def _fits(shape, ranks):
     return ranks is None or all(r is None or r <= s for r, s in zip(ranks, shape))
 
@@ -53,14 +65,14 @@ def test_multilinear_matches_reference(shape, ranks, ridge):
     rng = np.random.default_rng(40)
     D = rng.standard_normal(shape)
     Q = np.concatenate([rng.standard_normal((4, shape[2])), D[0, :1]])
-    ml = _core.Multilinear(D, ranks, 1e-10, ridge)
+    ml = _multilinear(D, ranks, 1e-10, ridge)
     res, sig, best = ml.recognize(Q)
-    rres, rsig, rbest = ref.multilinear_recognize(D, Q, ranks, 1e-10, ridge)
+    rres, rsig, rbest = refm.multilinear_recognize(D, Q, ranks, 1e-10, ridge)
     dd = np.max(np.sum(Q**2, axis=1))
     _close(res, rres, scale=dd)
     _close(sig, rsig, tol=1e-8 if ranks is not None else TOL)  # truncation: ill-conditioned B_a
     np.testing.assert_array_equal(best, rbest)
-    core, factors = ref.multilinear_model(D, ranks)
+    core, factors = refm.multilinear_model(D, ranks)
     assert ml.ranks == core.shape
     _close(ml.core, core)
     for u, ru in zip(ml.factors, factors):
@@ -79,8 +91,8 @@ def test_projection_matches_reference(shape, ranks):
     rng = np.random.default_rng(41)
     D = rng.standard_normal(shape)
     Q = rng.standard_normal((5, shape[2]))
-    got = _core.Multilinear(D, ranks, 1e-10, 1e-6).project(Q)
-    want = ref.multilinear_project(D, Q, ranks)
+    got = _multilinear(D, ranks, 1e-10, 1e-6).project(Q)
+    want = refm.multilinear_project(D, Q, ranks)
     for g, w in zip(got[:4], want[:4]):
         _close(g, w)
     np.testing.assert_array_equal(got[4], want[4])
@@ -90,7 +102,7 @@ def test_multilinear_exact_recovery():
     rng = np.random.default_rng(42)
     M, N, T = 4, 3, 40
     D = rng.standard_normal((M, N, T))
-    ml = _core.Multilinear(D, None, 1e-10, 0.0)
+    ml = _multilinear(D, None, 1e-10, 0.0)
     U1, U2, _ = ml.factors
     for i in range(M):
         for a in range(N):
@@ -106,7 +118,7 @@ def test_multilinear_exact_recovery():
     for a in range(N):
         p = rng.standard_normal(ml.ranks[0])
         d = ml.synthesize(p, a)
-        _close(d, ref.multilinear_synthesize(D, p, a))
+        _close(d, refm.multilinear_synthesize(D, p, a))
         res, sig, best = ml.recognize(d)
         assert best[1] == a and res[a] <= 1e-20 * np.sum(d**2)
         _close(sig[a], p)
@@ -115,27 +127,27 @@ def test_multilinear_exact_recovery():
         _close(np.outer(person, action), np.outer(p, U2[a]))
     # batched synthesis
     P = rng.standard_normal((3, ml.ranks[0]))
-    _close(ml.synthesize(P, [0, 2, 1]), ref.multilinear_synthesize(D, P, [0, 2, 1]))
+    _close(ml.synthesize(P, [0, 2, 1]), refm.multilinear_synthesize(D, P, [0, 2, 1]))
 
 
 def test_multilinear_errors():
     rng = np.random.default_rng(43)
     D = rng.standard_normal((3, 2, 8))
     with pytest.raises(ValueError, match="D: expected shape"):
-        _core.Multilinear(D[0])
+        _multilinear(D[0])
     with pytest.raises(ValueError, match="rank"):
-        _core.Multilinear(D, (4, None, None))
-    with pytest.raises(ValueError, match="ranks: expected 3"):
-        _core.Multilinear(D, (1, 2))
+        _multilinear(D, (4, None, None))
+    with pytest.raises(ValueError, match="ranks: expected None or 3"):
+        _multilinear(D, (1, 2))
     with pytest.raises(ValueError, match=r"ranks\[1\]"):
-        _core.Multilinear(D, (1, 0, 1))
+        _multilinear(D, (1, 0, 1))
     with pytest.raises(ValueError, match="ridge"):
-        _core.Multilinear(D, None, 1e-10, -1.0)
-    with pytest.raises(ValueError, match="rank_tol"):
-        _core.Multilinear(D, None, 1.5)
+        _multilinear(D, None, 1e-10, -1.0)
+    with pytest.raises(ValueError, match="tol 1.5"):
+        _multilinear(D, None, 1.5)
     with pytest.raises(ValueError, match="all zeros"):
-        _core.Multilinear(np.zeros((3, 2, 8)))
-    ml = _core.Multilinear(D)
+        _multilinear(np.zeros((3, 2, 8)))
+    ml = _multilinear(D)
     with pytest.raises(ValueError, match=r"queries: expected shape \(Q, 8\)"):
         ml.recognize(np.zeros((2, 7)))
     with pytest.raises(ValueError, match="not finite"):
@@ -163,11 +175,11 @@ def test_nearest_matches_reference(method, S, T, pca_rank, pca_energy):
     Q = np.concatenate([rng.standard_normal((5, T)), X[1:2]])
     if pca_rank > min(S, T):
         with pytest.raises(ValueError, match="pca_rank"):
-            _core.Nearest(X, labels, method, pca_rank, pca_energy)
+            _nearest(X, labels, method, pca_rank, pca_energy)
         return
-    nn = _core.Nearest(X, labels, method, pca_rank, pca_energy)
+    nn = _nearest(X, labels, method, pca_rank, pca_energy)
     dist, near, lab = nn.classify(Q)
-    rdist, rnear, rlab = ref.nearest_classify(X, labels, Q, method, pca_rank, pca_energy)
+    rdist, rnear, rlab = refm.nearest_classify(X, labels, Q, method, pca_rank, pca_energy)
     scale = np.max(np.sum(Q**2, axis=1)) + np.max(np.sum(X**2, axis=1))
     _close(dist, rdist, scale=scale)
     np.testing.assert_array_equal(near, rnear)
@@ -181,18 +193,18 @@ def test_nearest_matches_reference(method, S, T, pca_rank, pca_energy):
 def test_nearest_errors():
     X = np.random.default_rng(45).standard_normal((6, 4))
     with pytest.raises(ValueError, match="labels: expected shape"):
-        _core.Nearest(X, [0, 1])
+        _nearest(X, [0, 1])
     with pytest.raises(ValueError, match=r"labels\[1\]"):
-        _core.Nearest(X, [0, -1, 0, 1, 0, 1])
+        _nearest(X, [0, -1, 0, 1, 0, 1])
     with pytest.raises(ValueError, match="class 1 has no sample"):
-        _core.Nearest(X, [0, 2, 0, 2, 0, 2], "nearest-mean")
+        _nearest(X, [0, 2, 0, 2, 0, 2], "nearest-mean")
     with pytest.raises(ValueError, match="pca_energy"):
-        _core.Nearest(X, [0] * 6, "pca", 0, 0.0)
+        _nearest(X, [0] * 6, "pca", 0, 0.0)
     with pytest.raises(ValueError, match="method"):
-        _core.Nearest(X, [0] * 6, "multilinear")
+        _nearest(X, [0] * 6, "multilinear")
     with pytest.raises(ValueError, match="X: expected shape"):
-        _core.Nearest(X[0], [0])
-    nn = _core.Nearest(X, [0] * 6)
+        _nearest(X[0], [0])
+    nn = _nearest(X, [0] * 6)
     with pytest.raises(ValueError, match="queries"):
         nn.classify(np.zeros(5))
 
@@ -215,14 +227,32 @@ def _takes(rng, M=4, N=3, T=30, takes=2, noise=0.3):
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_loso_samples_matches_reference(method):
+def test_loso_matches_reference(method):
+    """The one leave-one-subject-out users reach (Python over the C models) against the NumPy
+    oracle, take by take. (The C driver mct_leave_one_subject_out_samples is tested in C,
+    tests/c/test_loso.c, against a naive loop.)"""
     X, S, L = _takes(np.random.default_rng(46))
-    acc, conf, pred = _core.leave_one_subject_out_samples(X, S, L, method)
-    racc, rconf, rpred = ref.leave_one_subject_out_samples(X, S, L, method)
-    assert acc == racc
-    np.testing.assert_array_equal(conf, rconf)
-    np.testing.assert_array_equal(pred, rpred)
-    assert conf.sum() == len(X)
+    racc, rconf, rpred = refm.leave_one_subject_out_samples(X, S, L, method)
+    res = mct.leave_one_subject_out(*_named(X, S, L), method=method)
+    assert res.accuracy == pytest.approx(racc)
+    np.testing.assert_array_equal(res.confusion, rconf)
+    assert res.confusion.sum() == len(X)
+    # predictions are listed subject by subject, in input order within a subject
+    order = np.argsort(S, kind="stable")
+    got = [c for _, _, c, _ in res.predictions]
+    assert got == [f"a{rpred[k, 1]}" for k in order]
+    near = [n for _, _, _, n in res.predictions]
+    if not ADAPTERS[method].names_subject:
+        assert all(n is None for n in near)
+    else:
+        assert near == [f"s{rpred[k, 0]}" for k in order]
+
+
+def test_every_method_has_one_adapter():
+    assert tuple(ADAPTERS) == tuple(options.METHODS) == METHODS
+    assert [a.name for a in ADAPTERS.values()] == list(METHODS)
+    assert {m for m, a in ADAPTERS.items() if a.tensor} == {
+        "paper", "multilinear", "multilinear-projection"}  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- the estimator
@@ -270,13 +300,13 @@ def test_recognizer_matches_the_c_tensor_models():
     X, S, L = _named(*_takes(rng))
     model = mct.MotionRecognizer(method="multilinear", ranks=(2, None, None), ridge=0.01)
     model.fit(X, S, L)
-    res, sig, best = ref.multilinear_recognize(model.database_, X, (2, None, None), 1e-10, 0.01)
+    res, sig, best = refm.multilinear_recognize(model.database_, X, (2, None, None), 1e-10, 0.01)
     _close(model.decision_scores(X), res, scale=np.max(np.sum(X**2, axis=1)))
     _close(model.signatures(X), sig)
     np.testing.assert_array_equal(model.predict(X), model.classes_[best[:, 1]])
     assert model.ranks_ == (2, 3, 12)  # r3: the numerical rank M N
     proj = mct.MotionRecognizer(method="multilinear-projection").fit(X, S, L)
-    sim = ref.multilinear_project(proj.database_, X)[0]
+    sim = refm.multilinear_project(proj.database_, X)[0]
     _close(proj.decision_scores(X), 1 - sim)
     pca = mct.MotionRecognizer(method="pca", pca_rank=3).fit(X, S, L)
     assert pca.ranks_ == (3,)
@@ -303,32 +333,13 @@ def test_recognizer_bad_parameters():
         mct.MotionRecognizer(method="multilinear").fit(Xs, Ss, Ls)
 
 
-@pytest.mark.parametrize("method", METHODS)
-def test_loso_python_matches_c(method):
-    """The Python loop over MotionRecognizer and the C library's LOSO agree take by take."""
-    X, S, L = _takes(np.random.default_rng(50))
-    res = mct.leave_one_subject_out(*_named(X, S, L), method=method)
-    acc, conf, pred = _core.leave_one_subject_out_samples(X, S, L, method)
-    assert res.accuracy == pytest.approx(acc)
-    np.testing.assert_array_equal(res.confusion, conf)
-    # predictions are listed subject by subject, in input order within a subject
-    order = np.argsort(S, kind="stable")
-    got = [c for _, _, c, _ in res.predictions]
-    assert got == [f"a{pred[k, 1]}" for k in order]
-    near = [n for _, _, _, n in res.predictions]
-    if method == "nearest-mean":
-        assert all(n is None for n in near)
-    else:
-        assert near == [f"s{pred[k, 0]}" for k in order]
-
-
 # ----------------------------------------------------------------------------------- the CLI
 
 
 def test_cli_evaluate_every_method(tmp_path, capsys):
     from mocaptensor import cli
 
-    assert cli.METHODS == METHODS == ref.METHODS == mct.METHODS
+    assert cli.METHODS == METHODS == refm.METHODS == mct.METHODS
     out = tmp_path / "eval"
     args = ["evaluate", "demo", "--method", "all", "--people", "4", "--quiet", "--out", str(out)]
     assert cli.main(args) == 0

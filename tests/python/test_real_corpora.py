@@ -1,6 +1,6 @@
 """The recognizer on the real corpora of ../shared/data: Python LOSO = C LOSO, fast = literal.
 
-The corpora come from test_data_corpus's fixtures (default features: 64 frames, T = 3776 for
+The corpora come from test_corpus's fixtures (default features: 64 frames, T = 3776 for
 HDM05 and 4224 for Bandai), which also test that they load, and skip when the data is absent
 (``MOCAPTENSOR_DATA`` or ../shared/data, see :func:`mocaptensor.corpus.data_root`).
 
@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import test_data_corpus as data_tests
+import test_corpus as data_tests
 
 import mocaptensor as mct
 from mocaptensor import BANDAI_CONTENTS
-from mocaptensor.recognizer import Prediction
+from mocaptensor.recognition import Prediction
 
-# module-scoped fixtures of test_data_corpus, loaded once for this module too
+# module-scoped fixtures of test_corpus, loaded once for this module too
 hdm05 = data_tests.hdm05
 bandai = data_tests.bandai
 

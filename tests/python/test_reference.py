@@ -27,7 +27,9 @@ def _load(name, path):
     return module
 
 
-ref = _load("_test_mocaptensor_reference", ROOT / "python" / "mocaptensor" / "reference.py")
+ref = _load(
+    "_test_mocaptensor_reference", ROOT / "python" / "mocaptensor" / "testing" / "reference.py"
+)
 peers = _load("_test_mocaptensor_peers", ROOT / "benchmarks" / "peers.py")
 
 AWKWARD_SHAPES = [(1, 5, 3), (3, 1, 2), (2, 3, 5), (7, 2, 3), (5, 3, 1), (2, 3, 1, 5), (4,), (3, 2)]

@@ -18,7 +18,7 @@ import pytest
 
 import mocaptensor as mct
 from mocaptensor.features import FeatureSpec, feature_channels, features
-from mocaptensor.synth import synthesize_gait_corpus
+from mocaptensor.mocap.gait_corpus import synthesize_gait_corpus
 from mocaptensor.synthesis import (
     MultilinearMotionModel,
     motion_from_features,
@@ -102,7 +102,11 @@ def test_ridge_signature_solves_the_regularized_normal_equations():
     d = rng.standard_normal(20)
     model = MultilinearMotionModel(ridge=0.3).fit(D)
     b = model.action_basis(1)
-    lam = 0.3 * np.sum(b * b) / b.shape[1]
+    # One definition of ridge (mct_multilinear_options): relative to |Z|_F^2 / (N r1), the mean
+    # eigenvalue of B_a^T B_a over the N actions.
+    n, r1 = len(model.actions_), b.shape[1]
+    lam = 0.3 * np.sum(model.core_**2) / (n * r1)
+    assert np.isclose(lam, 0.3 * np.mean([np.sum(model.action_basis(a) ** 2) for a in range(n)]) / r1)
     expected = np.linalg.solve(b.T @ b + lam * np.eye(b.shape[1]), b.T @ d)
     np.testing.assert_allclose(model.signature(d, 1), expected, rtol=1e-10, atol=1e-12)
     plain = model.signature(d, 1, ridge=0.0)

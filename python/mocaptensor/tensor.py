@@ -1,4 +1,4 @@
-"""Tensor operations, HOSVD and the recognizer scores on the OpenCL device.
+"""Tensor operations and the N-mode SVD (HOSVD) on the OpenCL device.
 
 Thin, documented wrappers over the compiled :mod:`mocaptensor._core`: every
 function takes array_like input (converted to float64 C order; arrays that
@@ -13,32 +13,29 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import numpy as np
 
-from . import _core
+from ._core import fibre_gram as _c_fibre_gram
+from ._core import fold as _c_fold
+from ._core import hosvd as _c_hosvd
+from ._core import mode_dot as _c_mode_dot
+from ._core import multi_mode_dot as _c_multi_mode_dot
+from ._core import unfold as _c_unfold
+from ._core import unfolding_gram as _c_unfolding_gram
+from .device import Context
+from .options import FACTOR_METHODS, UNFOLD_ORDERS, choose
 
 __all__ = [
-    "Context",
-    "Error",
     "HOSVDResult",
-    "LOSOTensorResult",
-    "device_info",
     "fibre_gram",
     "fold",
     "hosvd",
-    "leave_one_subject_out_tensor",
-    "list_devices",
     "mode_dot",
     "multi_mode_dot",
-    "recognition_scores",
     "unfold",
     "unfolding_gram",
 ]
-
-Error = _core.Error
-Context = _core.Context
 
 
 def _real(x, name: str) -> np.ndarray:
@@ -58,45 +55,30 @@ def _index(value, name: str) -> int:
         raise TypeError(f"{name}: expected an int, got {type(value).__name__}") from None
 
 
-# ---------------------------------------------------------------------------
-# devices
-# ---------------------------------------------------------------------------
+def _hosvd_rank(rank, order: int) -> list[int] | None:
+    """hosvd's ``rank`` (None, one int, or one int-or-None per mode) as C's per-mode ranks.
 
-
-def device_info(context: Context | None = None) -> dict:
-    """Describe the device that the computations run on.
-
-    Parameters
-    ----------
-    context : Context, optional
-        Defaults to the process-wide context (created on first use; the
-        environment variable ``MCT_DEVICE`` = ``"platform:device"`` or
-        ``"device"`` selects it by name substrings).
-
-    Returns
-    -------
-    dict
-        ``platform``, ``device``, ``version``, ``driver`` (str),
-        ``compute_units``, ``global_mem_bytes`` (int), ``is_cpu`` (bool).
-
-    Raises
-    ------
-    Error
-        If no OpenCL device with fp64 can be opened.
+    The one parse of ``rank``: ``None`` entries become 0 (the numerical rank); the upper bound
+    ``rank[n] <= min(I_n, J_n)`` is the C library's to check (``MCT_ERR_RANK``).
     """
-    ctx = _core.default_context() if context is None else context
-    return ctx.info()
-
-
-def list_devices() -> list:
-    """Every OpenCL device of every platform, including those without fp64.
-
-    Returns
-    -------
-    list of dict
-        One :func:`device_info`-style dict per device.
-    """
-    return _core.list_devices()
+    if rank is None:
+        return None
+    if np.ndim(rank) == 0:
+        r = _index(rank, "rank")
+        if r < 1:
+            raise ValueError(f"rank: expected an int >= 1, got {r}")
+        return [r] * order
+    rank = list(rank)
+    if len(rank) != order:
+        raise ValueError(f"rank: expected {order} entries (one per mode of x), got {len(rank)}")
+    out = []
+    for k, r in enumerate(rank):
+        if r is not None:
+            r = _index(r, f"rank[{k}]")
+            if r < 1:
+                raise ValueError(f"rank[{k}]: expected an int >= 1 or None, got {r}")
+        out.append(0 if r is None else r)
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -126,7 +108,8 @@ def unfold(x, mode: int, order: str = "numpy", *, context: Context | None = None
     -------
     ndarray, shape (I_mode, prod_{k != mode} I_k)
     """
-    return _core.unfold(_real(x, "x"), _index(mode, "mode"), order, context)
+    order = choose(UNFOLD_ORDERS, order, "order")
+    return _c_unfold(_real(x, "x"), _index(mode, "mode"), order, context)
 
 
 def fold(
@@ -153,7 +136,8 @@ def fold(
         The tensor ``x`` with ``unfold(x, mode, order) == mat``.
     """
     shape = [_index(s, "shape") for s in shape]
-    return _core.fold(_real(mat, "mat"), _index(mode, "mode"), shape, order, context)
+    order = choose(UNFOLD_ORDERS, order, "order")
+    return _c_fold(_real(mat, "mat"), _index(mode, "mode"), shape, order, context)
 
 
 def mode_dot(
@@ -182,7 +166,7 @@ def mode_dot(
     ndarray, shape (I_0, ..., J, ..., I_{N-1})
         ``J`` at position ``mode``.
     """
-    return _core.mode_dot(
+    return _c_mode_dot(
         _real(x, "x"), _real(matrix, "matrix"), _index(mode, "mode"), bool(transpose), context
     )
 
@@ -216,7 +200,7 @@ def multi_mode_dot(
     mats = [_real(m, f"matrices[{k}]") for k, m in enumerate(matrices)]
     if modes is not None:
         modes = [_index(m, f"modes[{k}]") for k, m in enumerate(modes)]
-    return _core.multi_mode_dot(_real(x, "x"), mats, modes, bool(transpose), context)
+    return _c_multi_mode_dot(_real(x, "x"), mats, modes, bool(transpose), context)
 
 
 def unfolding_gram(x, mode: int, *, context: Context | None = None) -> np.ndarray:
@@ -236,7 +220,7 @@ def unfolding_gram(x, mode: int, *, context: Context | None = None) -> np.ndarra
     ndarray, shape (I_mode, I_mode)
         Symmetric; independent of the unfolding's column order.
     """
-    return _core.unfolding_gram(_real(x, "x"), _index(mode, "mode"), context)
+    return _c_unfolding_gram(_real(x, "x"), _index(mode, "mode"), context)
 
 
 def fibre_gram(x, mode: int, *, context: Context | None = None) -> np.ndarray:
@@ -257,7 +241,7 @@ def fibre_gram(x, mode: int, *, context: Context | None = None) -> np.ndarray:
         ``F = prod_{k != mode} I_k``; entry ``(p, q)`` is ``<fibre_p, fibre_q>``
         with the fibres numbered in C order of the remaining indices.
     """
-    return _core.fibre_gram(_real(x, "x"), _index(mode, "mode"), context)
+    return _c_fibre_gram(_real(x, "x"), _index(mode, "mode"), context)
 
 
 # ---------------------------------------------------------------------------
@@ -346,7 +330,7 @@ def hosvd(
         ``1 <= rank[n] <= min(I_n, J_n)``, ``J_n = prod_{k != n} I_k``.
     tol : float, optional
         For the modes without an explicit rank: keep the singular values
-        ``> tol * sigma_1`` (``0 < tol < 1``). By default the numerical rank
+        ``> tol * sigma_1`` (``0 <= tol < 1``). By default (None or 0) the numerical rank
         ``sigma > max(I_n, J_n) * eps * sigma_1`` (SVD route) or
         ``sqrt(I_n * eps) * sigma_1`` (Gram route, which cannot resolve less).
     method : {"auto", "gram", "svd"}, optional
@@ -371,123 +355,9 @@ def hosvd(
         For a 0-d, empty or complex ``x``, a rank out of range, a bad ``tol``
         or ``method``.
     """
-    if rank is not None and np.ndim(rank) == 0:
-        rank = _index(rank, "rank")
-    elif rank is not None:
-        rank = [None if r is None else _index(r, f"rank[{k}]") for k, r in enumerate(rank)]
+    x = _real(x, "x")
+    rank = _hosvd_rank(rank, x.ndim)
     tol = None if tol is None else float(tol)
-    core, factors, svals = _core.hosvd(_real(x, "x"), rank, tol, method, context)
+    method = choose(FACTOR_METHODS, method, "method")
+    core, factors, svals = _c_hosvd(x, rank, tol, method, context)
     return HOSVDResult(core, factors, svals)
-
-
-# ---------------------------------------------------------------------------
-# recognizer (tensor level)
-# ---------------------------------------------------------------------------
-
-
-def recognition_scores(
-    D,
-    queries,
-    criterion: str = "relative",
-    path: str = "fast",
-    floor: float = 1e-12,
-    rank_tol: float = 1e-10,
-    *,
-    context: Context | None = None,
-) -> np.ndarray:
-    """Core-tensor differences ``E_ij`` of the paper's recognizer.
-
-    Each query is substituted into every cell ``(i, j)`` of the database, the
-    core of the modified database is recomputed (factors truncated to the
-    database's numerical ranks, column signs aligned with the database's
-    factors) and compared with the database's core. The spec is
-    :func:`mocaptensor.reference.recognition_scores`.
-
-    Parameters
-    ----------
-    D : array_like, shape (M, N, T)
-        Motion database: ``M`` people, ``N`` actions, ``T`` samples per motion;
-        finite, not all zero.
-    queries : array_like, shape (Q, T) or (T,)
-        Motions to recognize.
-    criterion : {"relative", "frobenius"}, optional
-        ``"relative"``: ``sum |Z - Z'| / |Z|`` over the core entries with
-        ``|Z| > floor * max|Z|``; ``"frobenius"``: ``||Z - Z'||_F / ||Z||_F``.
-    path : {"fast", "svd", "literal"}, optional
-        ``"fast"``: exact compression to the span of the database and the
-        query, then every candidate's factors by secular-equation SVD updates
-        (O((MN)^2) each) and its core by a few small matrix products;
-        ``"svd"``: the same compression with three LAPACK SVDs per candidate
-        (slower, the fast path's accuracy reference); ``"literal"``: a full
-        HOSVD of every substituted tensor (slowest, the paper's algorithm as
-        written). All three agree to about 1e-12 on well-conditioned data.
-    floor : float, optional
-        Relative threshold of the ``"relative"`` criterion (``>= 0``).
-    rank_tol : float, optional
-        Singular values below ``rank_tol * sigma_1`` are dropped from the
-        database's ranks (``0 <= rank_tol < 1``).
-    context : Context, optional
-        Device to use.
-
-    Returns
-    -------
-    E : ndarray, shape (Q, M, N), or (M, N) for a 1-d ``queries``
-        ``E[q, i, j]``: small means query ``q`` looks like person ``i``
-        performing action ``j``; 0 when the query equals ``D[i, j]``.
-    """
-    rec = _core.Recognizer(_real(D, "D"), criterion, path, float(floor), float(rank_tol), context)
-    scores, _ = rec.recognize(_real(queries, "queries"))
-    return scores
-
-
-class LOSOTensorResult(NamedTuple):
-    """Result of :func:`leave_one_subject_out_tensor`; unpacks into three names.
-
-    Attributes
-    ----------
-    accuracy : float
-        Correct action recognitions divided by ``M * N``.
-    confusion : ndarray of int64, shape (N, N)
-        ``confusion[j, k]`` counts queries of true action ``j`` recognized as ``k``.
-    predicted : ndarray of int64, shape (M, N, 2)
-        ``predicted[p, j] = (i_star, j_star)`` for query ``D[p, j]``, ``i_star``
-        numbered among all ``M`` subjects (never ``p``).
-    """
-
-    accuracy: float
-    confusion: np.ndarray
-    predicted: np.ndarray
-
-
-def leave_one_subject_out_tensor(
-    D,
-    criterion: str = "relative",
-    path: str = "fast",
-    floor: float = 1e-12,
-    rank_tol: float = 1e-10,
-    *,
-    context: Context | None = None,
-) -> LOSOTensorResult:
-    """Leave-one-subject-out validation on a database tensor, in the C library.
-
-    For each subject ``p`` a recognizer built from the other ``M - 1``
-    subjects is queried with ``D[p, j]``, ``j = 0..N-1``; a query is correct
-    when the recognized action is ``j``. The spec is
-    :func:`mocaptensor.reference.leave_one_subject_out`.
-
-    Parameters
-    ----------
-    D : array_like, shape (M, N, T)
-        Motion database with ``M >= 2`` subjects.
-    criterion, path, floor, rank_tol, context
-        As in :func:`recognition_scores`.
-
-    Returns
-    -------
-    LOSOTensorResult
-        ``(accuracy, confusion (N, N), predicted (M, N, 2))``.
-    """
-    acc, conf, pred = _core.leave_one_subject_out(
-        _real(D, "D"), criterion, path, float(floor), float(rank_tol), context
-    )
-    return LOSOTensorResult(float(acc), conf, pred)

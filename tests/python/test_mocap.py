@@ -6,9 +6,9 @@ import re
 import numpy as np
 import pytest
 
-from mocaptensor.asfamc import read_amc, read_asf, read_asf_amc
-from mocaptensor.bvh import read_bvh, write_bvh
-from mocaptensor.motion import (
+from mocaptensor.mocap.asfamc import read_amc, read_asf, read_asf_amc
+from mocaptensor.mocap.bvh import read_bvh, write_bvh
+from mocaptensor.mocap.motion import (
     Joint,
     Motion,
     Skeleton,

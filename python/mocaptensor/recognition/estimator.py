@@ -7,7 +7,7 @@ recognizes new motions by core substitution (:func:`mocaptensor.recognition_scor
 ``method="paper"``), by the multilinear model of Vasilescu (``"multilinear"``,
 ``"multilinear-projection"``), or by the baselines over the training takes
 (``"nearest"``, ``"nearest-mean"``, ``"pca"``); every method runs in the C library.
-:func:`leave_one_subject_out` validates them the way the paper does.
+:func:`mocaptensor.recognition.leave_one_subject_out` validates them the way the paper does.
 
 The estimator follows scikit-learn's conventions without depending on it:
 ``__init__`` only stores the parameters, :meth:`MotionRecognizer.fit` returns
@@ -19,28 +19,18 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Hashable, Sequence
-from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import _core
+from ..options import CRITERIA, PATHS, choose, ranks3
+from .methods import ADAPTERS
 
-__all__ = [
-    "METHODS",
-    "LOSOResult",
-    "MotionRecognizer",
-    "Prediction",
-    "Recognition",
-    "leave_one_subject_out",
-]
+__all__ = ["METHODS", "MotionRecognizer", "Recognition"]
 
 _TAKES = ("mean", "first")
-_CRITERIA = ("relative", "frobenius")
-_PATHS = ("fast", "svd", "literal")
 #: Values of ``method`` (:class:`MotionRecognizer`, :func:`leave_one_subject_out`).
-METHODS = ("paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca")
-_TENSOR_METHODS = ("paper", "multilinear", "multilinear-projection")
+METHODS = tuple(ADAPTERS)
 _PARAMS = (
     "criterion",
     "path",
@@ -116,6 +106,19 @@ def _as_motions(motions, name: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: expected finite values (shape {arr.shape})")
     return arr
+
+
+def _labelled_takes(motions, subjects, labels) -> tuple[np.ndarray, list, list]:
+    """Feature vectors (n_samples, T) and their subjects and labels as lists of that length."""
+    X = _as_motions(motions, "motions")
+    subjects = list(subjects)
+    labels = list(labels)
+    if len(subjects) != X.shape[0] or len(labels) != X.shape[0]:
+        raise ValueError(
+            f"motions has {X.shape[0]} rows (shape {X.shape}) but subjects has "
+            f"{len(subjects)} entries and labels {len(labels)}"
+        )
+    return X, subjects, labels
 
 
 class MotionRecognizer:
@@ -260,16 +263,16 @@ class MotionRecognizer:
     # -- fitting -----------------------------------------------------------------
 
     def _check_params(self) -> None:
-        if self.criterion not in _CRITERIA:
-            raise ValueError(f"criterion: expected one of {_CRITERIA}, got {self.criterion!r}")
-        if self.path not in _PATHS:
-            raise ValueError(f"path: expected one of {_PATHS}, got {self.path!r}")
-        if self.takes not in _TAKES:
-            raise ValueError(f"takes: expected one of {_TAKES}, got {self.takes!r}")
-        if self.method not in METHODS:
-            raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
-        if self.ranks is not None and (np.ndim(self.ranks) != 1 or len(self.ranks) != 3):
-            raise ValueError(f"ranks: expected None or 3 entries (r1, r2, r3), got {self.ranks!r}")
+        """The string options and ranks, before any work (the numbers are C's to check)."""
+        choose(CRITERIA, self.criterion, "criterion")
+        choose(PATHS, self.path, "path")
+        choose(dict.fromkeys(_TAKES, 0), self.takes, "takes")
+        choose(ADAPTERS, self.method, "method")
+        ranks3(self.ranks)
+
+    @property
+    def _adapter(self):
+        return ADAPTERS[self.method]
 
     def fit(self, motions, subjects: Sequence[Hashable], labels: Sequence[Hashable]):
         """Build the database tensor from labelled feature vectors.
@@ -295,14 +298,7 @@ class MotionRecognizer:
             (subject, action) cell has no take (the message names it).
         """
         self._check_params()
-        X = _as_motions(motions, "motions")
-        subjects = list(subjects)
-        labels = list(labels)
-        if len(subjects) != X.shape[0] or len(labels) != X.shape[0]:
-            raise ValueError(
-                f"motions has {X.shape[0]} rows (shape {X.shape}) but subjects has "
-                f"{len(subjects)} entries and labels {len(labels)}"
-            )
+        X, subjects, labels = _labelled_takes(motions, subjects, labels)
         self.__dict__.pop("normalizer_", None)
         if self.normalizer is not None:
             # statistics of these training motions only; queries get the same transform
@@ -316,14 +312,13 @@ class MotionRecognizer:
         self.__dict__.pop("_recognizer", None)
         for name in ("database_", "n_takes_", "samples_", "sample_subjects_", "sample_classes_"):
             self.__dict__.pop(name, None)
-        if self.method not in _TENSOR_METHODS:
+        if not self._adapter.tensor:
             self.subjects_ = _label_array(subj)
             self.classes_ = _label_array(cls)
             self.samples_ = np.ascontiguousarray(X)
             self.sample_subjects_ = np.array([si[s] for s in subjects], dtype=np.int64)
             self.sample_classes_ = np.array([ci[c] for c in labels], dtype=np.int64)
-            rec = self._get_recognizer()
-            self.ranks_ = (rec.length,) if self.method == "pca" else ()
+            self.ranks_ = self._adapter.ranks(self._get_recognizer())
             return self
         D = np.zeros((M, N, T))
         counts = np.zeros((M, N), dtype=np.int64)
@@ -345,7 +340,7 @@ class MotionRecognizer:
         self.classes_ = _label_array(cls)
         self.database_ = D
         self.n_takes_ = counts
-        self.ranks_ = tuple(self._get_recognizer().ranks)
+        self.ranks_ = self._adapter.ranks(self._get_recognizer())
         return self
 
     def _check_fitted(self) -> None:
@@ -355,49 +350,12 @@ class MotionRecognizer:
     def _get_recognizer(self):
         rec = self.__dict__.get("_recognizer")
         if rec is None:
-            method = self.method
-            if method == "paper":
-                rec = _core.Recognizer(
-                    self.database_,
-                    self.criterion,
-                    self.path,
-                    float(self.floor),
-                    float(self.rank_tol),
-                )
-            elif method in _TENSOR_METHODS:
-                ranks = None if self.ranks is None else list(self.ranks)
-                rec = _core.Multilinear(
-                    self.database_, ranks, float(self.rank_tol), float(self.ridge)
-                )
-            else:
-                rec = _core.Nearest(
-                    self.samples_,
-                    self.sample_classes_,
-                    method,
-                    int(self.pca_rank or 0),
-                    float(self.pca_energy),
-                )
-            self._recognizer = rec
+            rec = self._recognizer = self._adapter.build(self)
         return rec
 
     def _run(self, q: np.ndarray):
         """(raw scores, best (Q, 2): subject index or -1, class index) of the queries q."""
-        rec = self._get_recognizer()
-        if self.method == "paper":
-            return rec.recognize(q)
-        if self.method == "multilinear":
-            residuals, _, best = rec.recognize(q)
-            return residuals, best
-        if self.method == "multilinear-projection":
-            action_sim, _, _, _, best = rec.project(q)
-            return 1.0 - action_sim, best
-        dist, near, label = rec.classify(q)
-        subj = (
-            np.full(len(near), -1, dtype=np.int64)
-            if self.method == "nearest-mean"
-            else self.sample_subjects_[near]
-        )
-        return dist, np.stack([subj, label], axis=1)
+        return self._adapter.run(self._get_recognizer(), self, q)
 
     # -- prediction -------------------------------------------------------------
 
@@ -452,17 +410,7 @@ class MotionRecognizer:
         ndarray, shape (Q, N)
             Columns ordered as ``classes_``.
         """
-        scores = self.decision_scores(X)
-        if self.method == "paper":
-            return scores.min(axis=1)
-        if self.method in ("nearest", "pca"):
-            out = np.full((scores.shape[0], len(self.classes_)), np.inf)
-            for c in range(len(self.classes_)):
-                cols = self.sample_classes_ == c
-                if np.any(cols):
-                    out[:, c] = scores[:, cols].min(axis=1)
-            return out
-        return scores
+        return self._adapter.action_scores(self.decision_scores(X), self)
 
     def signatures(self, X) -> np.ndarray:
         """``"multilinear"``: the estimated person signature of each query for every action.
@@ -473,10 +421,8 @@ class MotionRecognizer:
             ``p_a`` (coordinates in the rows of ``U1``: database subject ``i`` has
             ``U1[i]``); ``Z x1 p_a x2 U2[a] x3 U3`` is the query's reconstruction.
         """
-        if self.method != "multilinear":
-            raise ValueError(f"signatures: needs method='multilinear', not {self.method!r}")
         self._check_fitted()
-        return self._get_recognizer().recognize(self._queries(X))[1]
+        return self._adapter.signatures(self._get_recognizer(), self._queries(X))
 
     def _best(self, X):
         self._check_fitted()
@@ -511,8 +457,8 @@ class MotionRecognizer:
         ndarray, shape (Q,)
             Entries of ``subjects_``.
         """
-        if self.method == "nearest-mean":
-            raise ValueError("predict_subject: method='nearest-mean' names no subject")
+        if not self._adapter.names_subject:
+            raise ValueError(f"predict_subject: method={self.method!r} names no subject")
         _, best = self._best(X)
         return self.subjects_[best[:, 0]]
 
@@ -558,155 +504,3 @@ class MotionRecognizer:
         i, j = int(best[0, 0]), int(best[0, 1])
         subject = self.subjects_.tolist()[i] if i >= 0 else None
         return Recognition(self.classes_.tolist()[j], subject, scores[0])
-
-
-# ---------------------------------------------------------------------------
-# leave-one-subject-out validation
-# ---------------------------------------------------------------------------
-
-
-class Prediction(NamedTuple):
-    """One query of :func:`leave_one_subject_out`."""
-
-    subject: Any
-    true: Any
-    predicted: Any
-    nearest_subject: Any
-
-
-@dataclass
-class LOSOResult:
-    """Result of :func:`leave_one_subject_out`.
-
-    Attributes
-    ----------
-    accuracy : float
-        Fraction of queries whose action was recognized.
-    confusion : ndarray of int64, shape (N, N)
-        Rows: true action, columns: predicted action, both ordered as ``classes``.
-    classes : ndarray, shape (N,)
-        Sorted unique actions.
-    predictions : list of Prediction
-        ``(subject, true label, predicted label, nearest subject)`` per query,
-        subjects in sorted order, each subject's queries in input order
-        (nearest subject None for ``method="nearest-mean"``).
-    """
-
-    accuracy: float
-    confusion: np.ndarray
-    classes: np.ndarray
-    predictions: list = field(default_factory=list)
-
-
-def leave_one_subject_out(
-    motions,
-    subjects: Sequence[Hashable],
-    labels: Sequence[Hashable],
-    criterion: str = "relative",
-    path: str = "fast",
-    takes: str = "mean",
-    every_take: bool = True,
-    progress: bool = False,
-    floor: float = 1e-12,
-    rank_tol: float = 1e-10,
-    method: str = "paper",
-    ranks=None,
-    ridge: float = 1e-6,
-    pca_rank: int | None = None,
-    pca_energy: float = 0.99,
-    normalizer=None,
-) -> LOSOResult:
-    """Leave-one-subject-out validation of action recognition.
-
-    For each subject ``p``, a :class:`MotionRecognizer` fitted on the other
-    subjects' takes is queried with subject ``p``'s motions; a query is correct
-    when the recognized action is its label. (The C library's
-    ``mct_leave_one_subject_out_samples`` runs the same protocol for
-    ``every_take=True``, ``takes="mean"``.)
-
-    Parameters
-    ----------
-    motions : array_like, shape (n_samples, T)
-        Time-normalized feature vectors, one per take.
-    subjects, labels : sequence of hashable, length n_samples
-        Who performed each take, and which action.
-    criterion, path, floor, rank_tol, takes, method, ranks, ridge, pca_rank, pca_energy, normalizer
-        As in :class:`MotionRecognizer`; a normalizer is fitted on each fold's training
-        subjects only.
-    every_take : bool, optional
-        Query with every take of ``p`` (default), or with one vector per
-        (p, action) cell: the mean of its takes (``takes="mean"``) or its first
-        take (``takes="first"``).
-    progress : bool, optional
-        Show a :mod:`tqdm` progress bar over the subjects.
-
-    Returns
-    -------
-    LOSOResult
-        ``.accuracy``, ``.confusion`` (N x N, rows true), ``.classes``,
-        ``.predictions``.
-
-    Raises
-    ------
-    ValueError
-        With fewer than 2 subjects, mismatched lengths, or when a training set
-        misses a (subject, action) cell.
-    """
-    X = _as_motions(motions, "motions")
-    subjects = list(subjects)
-    labels = list(labels)
-    if len(subjects) != X.shape[0] or len(labels) != X.shape[0]:
-        raise ValueError(
-            f"motions has {X.shape[0]} rows (shape {X.shape}) but subjects has "
-            f"{len(subjects)} entries and labels {len(labels)}"
-        )
-    subj = _unique_sorted(subjects)
-    if len(subj) < 2:
-        raise ValueError(f"subjects: leave-one-subject-out needs >= 2 subjects, got {subj}")
-    classes = _label_array(_unique_sorted(labels))
-    ci = {c: k for k, c in enumerate(classes.tolist())}
-    confusion = np.zeros((len(classes), len(classes)), dtype=np.int64)
-    predictions: list[Prediction] = []
-
-    loop = subj
-    if progress:
-        from tqdm.auto import tqdm
-
-        loop = tqdm(subj, desc="leave one subject out", unit="subject")
-    for p in loop:
-        held = np.array([s == p for s in subjects], dtype=bool)
-        train = np.flatnonzero(~held)
-        test = np.flatnonzero(held)
-        model = MotionRecognizer(
-            criterion,
-            path,
-            floor,
-            rank_tol,
-            takes,
-            method=method,
-            ranks=ranks,
-            ridge=ridge,
-            pca_rank=pca_rank,
-            pca_energy=pca_energy,
-            normalizer=normalizer,
-        )
-        model.fit(X[train], [subjects[k] for k in train], [labels[k] for k in train])
-        if every_take:
-            queries = X[test]
-            truth = [labels[k] for k in test]
-        else:
-            cells = _unique_sorted([labels[k] for k in test])
-            queries = np.empty((len(cells), X.shape[1]))
-            for r, c in enumerate(cells):
-                rows = [k for k in test if labels[k] == c]
-                queries[r] = X[rows].mean(axis=0) if takes == "mean" else X[rows[0]]
-            truth = cells
-        _, best = model._best(queries)
-        model_classes, model_subjects = model.classes_.tolist(), model.subjects_.tolist()
-        for t, (i, j) in zip(truth, best.tolist()):
-            pred = model_classes[j]
-            confusion[ci[t], ci[pred]] += 1
-            predictions.append(Prediction(p, t, pred, model_subjects[i] if i >= 0 else None))
-    total = int(confusion.sum())
-    accuracy = float(np.trace(confusion)) / total if total else 0.0
-    return LOSOResult(accuracy, confusion, classes, predictions)

@@ -18,8 +18,8 @@ from mocaptensor.features import (
     features,
     heading_angles,
 )
-from mocaptensor.motion import euler_to_matrix, matrix_to_euler, rotation_about
-from mocaptensor.synth import synthesize_gait_corpus
+from mocaptensor.mocap.gait_corpus import synthesize_gait_corpus
+from mocaptensor.mocap.motion import euler_to_matrix, matrix_to_euler, rotation_about
 
 N_ROT = 14 * 3  # synthetic figure: 14 joints with three rotation channels each
 

@@ -18,7 +18,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from .features import FeatureNormalizer, FeatureSpec
+from .normalization import FeatureNormalizer
+from .spec import FeatureSpec
 
 __all__ = ["FEATURE_PRESETS", "preset"]
 

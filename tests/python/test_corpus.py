@@ -5,7 +5,6 @@ import csv
 import numpy as np
 import pytest
 
-from mocaptensor.bvh import read_bvh, write_bvh
 from mocaptensor.corpus import (
     BANDAI_CONTENTS,
     BANDAI_STYLES,
@@ -15,8 +14,9 @@ from mocaptensor.corpus import (
     load_hdm05,
 )
 from mocaptensor.features import FeatureSpec, features
+from mocaptensor.mocap.bvh import read_bvh, write_bvh
+from mocaptensor.mocap.gait_corpus import synthesize_gait_corpus, write_corpus
 from mocaptensor.render import plot_confusion, render_side_by_side
-from mocaptensor.synth import synthesize_gait_corpus, write_corpus
 
 NO_DATA = "MOCAPTENSOR_DATA not set and ../shared/data absent"
 

@@ -1,6 +1,6 @@
 """Tests of the compiled tensor operations and HOSVD (mocaptensor._core through the package API).
 
-Every function is compared with the NumPy reference (mocaptensor.reference) and with TensorLy at
+Every function is compared with the NumPy reference (mocaptensor.testing.reference) and with TensorLy at
 1e-12 relative (max-abs error over max-abs value), on seeded random tensors of awkward shapes.
 The tests import the installed package (``pip install .`` first).
 """
@@ -22,7 +22,7 @@ from tensorly.decomposition import tucker
 
 import mocaptensor as mct
 from mocaptensor import _core
-from mocaptensor import reference as ref
+from mocaptensor.testing import reference as ref
 
 # PoCL reads its cache folder when the first context is created (lazily, in a test).
 _ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -238,6 +238,10 @@ def test_hosvd_ranks_and_tolerances():
     x = ref.multi_mode_dot(core0, us)
     assert mct.hosvd(x, method="svd")[0].shape == (2, 3, 2)
     assert mct.hosvd(x, tol=1e-8, method="svd")[0].shape == (2, 3, 2)
+    for method in ("svd", "gram"):  # tol=0 is C's "numerical rank", the same as None
+        np.testing.assert_array_equal(
+            mct.hosvd(x, tol=0.0, method=method)[0], mct.hosvd(x, method=method)[0]
+        )
     assert mct.hosvd(x, tol=1e-6, method="gram")[0].shape == (2, 3, 2)  # Gram resolves ~1e-8
     assert mct.hosvd(x, rank=1)[0].shape == (1, 1, 1)
     assert mct.hosvd(x, rank=[6, 5, 7])[0].shape == (6, 5, 7)
@@ -264,8 +268,12 @@ def test_bad_inputs_raise_value_error_naming_argument_and_shape():
     x = np.ones((2, 3, 4))
     with pytest.raises(ValueError, match=r"mode: 3 is out of range"):
         mct.unfold(x, 3)
-    with pytest.raises(ValueError, match=r"order: expected 'numpy' or 'cyclic'"):
+    with pytest.raises(
+        ValueError, match=r"order: expected one of 'numpy', 'cyclic', got 'fortran'"
+    ):
         mct.unfold(x, 0, order="fortran")
+    with pytest.raises(ValueError, match=r"order: expected one of 'numpy', 'cyclic', got 1"):
+        mct.fold(np.ones((2, 12)), 0, (2, 3, 4), order=1)  # the name, never the C value
     with pytest.raises(ValueError, match=r"x: expected a tensor of order 1 to 8, got shape \(\)"):
         mct.unfold(np.float64(1.0), 0)
     with pytest.raises(ValueError, match=r"x: expected no empty mode, got shape \(2, 0\)"):
@@ -278,14 +286,24 @@ def test_bad_inputs_raise_value_error_naming_argument_and_shape():
         mct.fold(np.ones((3, 7)), 1, (2, 3, 4))
     with pytest.raises(ValueError, match=r"shape: expected sizes >= 1, got \(2, 0\)"):
         mct.fold(np.ones((2, 0)), 0, (2, 0))
+    with pytest.raises(ValueError, match=r"shape\[1\]: expected an int >= 0, got -3"):
+        mct.fold(np.ones((2, 3)), 0, (2, -3))
+    with pytest.raises(OverflowError, match=r"shape\[1\]: .* does not fit in a C size_t"):
+        mct.fold(np.ones((2, 3)), 0, (2, 2**64))
+    with pytest.raises(ValueError, match=r"shape: the product of the sizes .* overflows"):
+        mct.fold(np.ones((2, 3)), 0, (2, 2**40, 2**40))
+    with pytest.raises(ValueError, match=r"mode: 4 is out of range for a tensor of order 3"):
+        mct.fold(np.ones((2, 12)), 4, (2, 3, 4))
+    with pytest.raises(ValueError, match=r"mode: -?\d{20,} is out of range"):
+        mct.unfold(x, -(2**70))  # too large for a C integer: still the mode's range error
     with pytest.raises(ValueError, match=r"matrix: expected shape \(R, 3\).*got \(2, 4\)"):
         mct.mode_dot(x, np.ones((2, 4)), 1)
     with pytest.raises(ValueError, match=r"matrix: expected shape \(3, R\).*got \(2, 3\)"):
         mct.mode_dot(x, np.ones((2, 3)), 1, transpose=True)
     with pytest.raises(ValueError, match=r"matrices\[1\]: expected shape \(R, 3\).*got \(3,\)"):
         mct.multi_mode_dot(x, [np.ones((1, 2)), np.ones(3)])
-    with pytest.raises(ValueError, match=r"modes: expected distinct modes"):
-        mct.multi_mode_dot(x, [np.ones((1, 2)), np.ones((1, 2))], modes=[0, -3])
+    with pytest.raises(ValueError, match=r"mct_multi_mode_dot: mode 0 appears twice"):
+        mct.multi_mode_dot(x, [np.ones((1, 2)), np.ones((1, 2))], modes=[0, -3])  # C checks
     with pytest.raises(ValueError, match=r"modes: expected one mode per matrix"):
         mct.multi_mode_dot(x, [np.ones((1, 2))], modes=[0, 1])
     with pytest.raises(ValueError, match=r"rank\[2\]"):
@@ -294,14 +312,54 @@ def test_bad_inputs_raise_value_error_naming_argument_and_shape():
         mct.hosvd(x, rank=[1, 1])
     with pytest.raises(ValueError, match=r"rank\[0\]: expected an int >= 1"):
         mct.hosvd(x, rank=[0, 1, 1])
-    with pytest.raises(ValueError, match=r"tol: expected a number in \(0, 1\)"):
-        mct.hosvd(x, tol=1.5)
-    with pytest.raises(ValueError, match=r"method: expected 'auto', 'gram' or 'svd'"):
+    with pytest.raises(ValueError, match=r"rank: expected an int >= 1, got 0"):
+        mct.hosvd(x, rank=0)
+    with pytest.raises(TypeError, match=r"rank\[1\]: expected an int, got float"):
+        mct.hosvd(x, rank=[1, 1.5, 1])
+    with pytest.raises(ValueError, match=r"mct_hosvd_compute: tol 1.5 is not in \[0, 1\)"):
+        mct.hosvd(x, tol=1.5)  # the C library's range and detail
+    with pytest.raises(ValueError, match=r"mct_hosvd_compute: tol -0.1 is not in \[0, 1\)"):
+        mct.hosvd(x, tol=-0.1)
+    with pytest.raises(ValueError, match=r"mct_hosvd_compute: tol nan is not in \[0, 1\)"):
+        mct.hosvd(x, tol=float("nan"))
+    with pytest.raises(
+        ValueError, match=r"method: expected one of 'auto', 'gram', 'svd', got 'qr'"
+    ):
         mct.hosvd(x, method="qr")
     with pytest.raises(TypeError, match=r"mode: expected an int"):
         mct.unfold(x, 1.5)
     with pytest.raises(TypeError, match=r"context: expected a mocaptensor.Context"):
-        _core.unfold(x, 0, "numpy", "not a context")
+        _core.unfold(x, 0, 0, "not a context")
+
+
+def test_bindings_take_the_c_enum_values_and_c_checks_them():
+    x = np.random.default_rng(16).standard_normal((2, 3, 4))
+    numpy_order = mct.options.UNFOLD_ORDERS["numpy"]
+    cyclic = mct.options.UNFOLD_ORDERS["cyclic"]
+    np.testing.assert_array_equal(_core.unfold(x, 1, numpy_order), ref.unfold(x, 1))
+    np.testing.assert_array_equal(_core.unfold(x, 1, cyclic), ref.unfold(x, 1, order="cyclic"))
+    with pytest.raises(ValueError, match=r"mct_unfold: unknown unfolding order 7"):
+        _core.unfold(x, 0, 7)
+    with pytest.raises(ValueError, match=r"mct_fold: unknown unfolding order -1"):
+        _core.fold(np.ones((2, 12)), 0, (2, 3, 4), -1)
+    with pytest.raises(TypeError, match=r"order: expected an int, got str"):
+        _core.unfold(x, 0, "numpy")  # no string parsing in the bindings
+    with pytest.raises(OverflowError, match=r"order: .* does not fit in a C int"):
+        _core.unfold(x, 0, 2**40)
+    with pytest.raises(ValueError, match=r"mct_hosvd_compute: unknown factor method 3"):
+        _core.hosvd(x, None, None, 3)
+    svd = mct.options.FACTOR_METHODS["svd"]
+    core, factors, _ = _core.hosvd(x, [1, 0, 2], None, svd)  # 0: the numerical rank
+    assert core.shape == (1, 3, 2)
+    assert [f.shape for f in factors] == [(2, 1), (3, 3), (4, 2)]
+    with pytest.raises(ValueError, match=r"rank: expected 3 entries for x of shape \(2, 3, 4\)"):
+        _core.hosvd(x, [1, 1], None, svd)
+    with pytest.raises(ValueError, match=r"rank\[1\]: expected an int >= 0, got -1"):
+        _core.hosvd(x, [1, -1, 1], None, svd)
+    with pytest.raises(OverflowError, match=r"rank\[2\]: .* does not fit in a C size_t"):
+        _core.hosvd(x, [1, 1, 2**64], None, svd)
+    with pytest.raises(ValueError, match=r"mct_hosvd_compute: rank\[0\] = 3 but"):
+        _core.hosvd(x, [3, 0, 0], None, svd)  # MCT_ERR_RANK: C's upper bound
 
 
 def test_rank_error_detail_comes_from_the_library():
@@ -391,7 +449,7 @@ def test_gil_is_released_during_the_computation():
     rng = np.random.default_rng(14)
     D = rng.standard_normal((6, 5, 400))
     queries = rng.standard_normal((20, 400))
-    rec = _core.Recognizer(D)
+    rec = _core.Recognizer(D, 0, 0, 1e-12, 1e-10)  # relative, fast
     out = {}
     assert _progress_of_other_thread_during(lambda: sum(range(2_000_000))) == 0  # the control
     progress = _progress_of_other_thread_during(lambda: out.setdefault("r", rec.recognize(queries)))

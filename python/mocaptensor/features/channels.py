@@ -1,0 +1,148 @@
+"""Which channels a FeatureSpec selects (step 2), and their names."""
+
+from __future__ import annotations
+
+import fnmatch
+
+from ..mocap.motion import Motion, channel_kind
+from .heading import _rotation_columns, heading_joint
+from .spec import FeatureSpec, _row_labels
+
+__all__ = ["feature_channels", "feature_names"]
+
+
+def _matches(patterns: tuple[str, ...], joint: str, full: str) -> bool:
+    return any(fnmatch.fnmatchcase(joint, p) or fnmatch.fnmatchcase(full, p) for p in patterns)
+
+
+def _selected(motion: Motion, spec: FeatureSpec) -> list[int]:
+    sk = motion.skeleton
+    hj = heading_joint(motion, spec)
+    trunk = set()  # the heading joint and its ancestors: their translation is the root's
+    p = hj
+    while p >= 0:
+        trunk.add(p)
+        p = sk.joints[p].parent
+    cols = []
+    for i, joint in enumerate(sk.joints):
+        start = sk.channel_slice(i).start
+        for k, c in enumerate(joint.channels):
+            kind, _ = channel_kind(c)
+            if kind == "length":
+                continue
+            if kind == "position" and (not spec.positions or i in trunk or joint.parent < 0):
+                continue
+            full = f"{joint.name}.{c}"
+            if spec.include is not None and not _matches(spec.include, joint.name, full):
+                continue
+            if _matches(spec.exclude, joint.name, full):
+                continue
+            cols.append(start + k)
+    if not cols:
+        raise ValueError("FeatureSpec selects no channel of this motion")
+    return cols
+
+
+def _position_columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str, object]]:
+    """Columns of ``representation="positions"``: (name, "joint_position", (joint, axis))."""
+    sk = motion.skeleton
+    trunk = set()
+    p = heading_joint(motion, spec)
+    while p >= 0:
+        trunk.add(p)
+        p = sk.joints[p].parent
+    out = []
+    for j, joint in enumerate(sk.joints):
+        if j in trunk:
+            continue
+        for k, a in enumerate("xyz"):
+            full = f"{joint.name}.pos_{a}"
+            if spec.include is not None and not _matches(spec.include, joint.name, full):
+                continue
+            if _matches(spec.exclude, joint.name, full):
+                continue
+            out.append((full, "joint_position", (j, k)))
+    if not out:
+        raise ValueError("FeatureSpec selects no joint position of this motion")
+    return out
+
+
+def _columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str, object]]:
+    """Per-frame columns before sin/cos: (name, kind, source) with kind "angle", "position",
+    "rotvec", "quaternion" or "joint_position" (source: the column index, or (joint, component)).
+    """
+    if spec.representation == "positions":
+        return _position_columns(motion, spec)
+    sk = motion.skeleton
+    cols = _selected(motion, spec)
+    chosen = set(cols)
+    out: list[tuple[str, str, object]] = []
+    done: set[int] = set()
+    for c in cols:
+        name = motion.channels[c]
+        kind, _ = channel_kind(name.rsplit(".", 1)[1])
+        if kind == "position":
+            out.append((name, "position", c))
+            continue
+        if spec.representation == "rotvec":
+            j = next(i for i in range(sk.n_joints) if c < sk.channel_slice(i).stop)
+            joint = sk.joints[j]
+            rcols = _rotation_columns(motion, j)
+            order = joint.rotation_order
+            if len(order) == 3 and len(set(order)) == 3 and set(rcols) <= chosen:
+                if j not in done:
+                    done.add(j)
+                    out += [(f"{joint.name}.rotvec_{a}", "rotvec", (j, k)) for k, a in
+                            enumerate("xyz")]  # fmt: skip
+                continue
+        if spec.representation == "quaternion":
+            j = next(i for i in range(sk.n_joints) if c < sk.channel_slice(i).stop)
+            joint = sk.joints[j]
+            if set(_rotation_columns(motion, j)) <= chosen:
+                if j not in done:
+                    done.add(j)
+                    out += [(f"{joint.name}.quat_{a}", "quaternion", (j, k)) for k, a in
+                            enumerate("wxyz")]  # fmt: skip
+                continue
+        out.append((name, "angle", c))
+    return out
+
+
+def feature_channels(motion: Motion, spec: FeatureSpec | None = None) -> list[str]:
+    """Names of the D values of one feature frame.
+
+    Parameters
+    ----------
+    motion : Motion
+    spec : FeatureSpec, optional
+
+    Returns
+    -------
+    list of str, length D
+        ``"<joint>.<channel>"``; with ``representation="sincos"`` each angle gives
+        ``"<joint>.<channel>.sin"`` and ``"<joint>.<channel>.cos"``; with ``"rotvec"`` a joint
+        with three selected rotation channels gives ``"<joint>.rotvec_x"``, ``_y``, ``_z``; with
+        ``"quaternion"`` a joint whose rotation channels are all selected gives
+        ``"<joint>.quat_w"``, ``_x``, ``_y``, ``_z``; with ``"positions"`` a joint gives
+        ``"<joint>.pos_x"``, ``_y``, ``_z``.
+    """
+    spec = FeatureSpec() if spec is None else spec
+    names = []
+    for name, kind, _ in _columns(motion, spec):
+        if spec.representation == "sincos" and kind == "angle":
+            names += [f"{name}.sin", f"{name}.cos"]
+        else:
+            names.append(name)
+    return names
+
+
+def feature_names(motion: Motion, spec: FeatureSpec | None = None) -> list[str]:
+    """Names of the entries of :func:`features`, ``"<channel>@<row>"``.
+
+    The rows are the frames ``0 .. n_frames - 1``, or with a ``summary`` ``mean``, ``std`` and
+    ``rms_velocity``; length ``n_rows * D`` (see :func:`feature_rows`).
+    """
+    spec = FeatureSpec() if spec is None else spec
+    per_frame = feature_channels(motion, spec)
+    return [f"{name}@{t}" for t in _row_labels(spec) for name in per_frame]
+

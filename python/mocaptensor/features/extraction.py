@@ -1,0 +1,166 @@
+"""Feature extraction: a Motion of any length to a fixed-length vector (steps 1-7)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..mocap.motion import Motion, channel_kind, euler_to_matrix, rotation_about
+from .alignment import _phase_shift, _reference_matrix, _xcorr_shift, dtw_warp
+from .channels import _columns
+from .heading import _remove_heading, _removed_heading, _rotation_columns, heading_joint
+from .rotations import _quaternion_sequence, _rotvec_sequence
+from .spec import _UP, VELOCITY_WEIGHT, FeatureSpec
+
+__all__ = ["feature_matrix", "features"]
+
+
+def _resample(values: np.ndarray, n: int) -> np.ndarray:
+    """Linear interpolation of (F, D) rows on normalized time to (n, D)."""
+    f = values.shape[0]
+    if f == 1:
+        return np.repeat(values, n, axis=0)
+    pos = np.linspace(0.0, f - 1.0, n)
+    i0 = np.minimum(np.floor(pos).astype(np.intp), f - 2)
+    w = (pos - i0)[:, None]
+    return values[i0] * (1.0 - w) + values[i0 + 1] * w
+
+
+
+def feature_matrix(
+    motion: Motion, spec: FeatureSpec | None = None, reference: np.ndarray | None = None
+) -> np.ndarray:
+    """Features of a motion as a matrix (see the module docstring for the steps).
+
+    Parameters
+    ----------
+    motion : Motion
+    spec : FeatureSpec, optional
+        Defaults to ``FeatureSpec()``.
+    reference : ndarray, shape (n_frames, D) or (n_frames * D,), optional
+        Required for ``phase="xcorr"`` and ``phase="dtw"``: the feature matrix of the reference
+        take (for ``"dtw"`` any number of rows, e.g. a class template), in the same
+        representation (e.g. computed with the same spec, ``phase=None`` and ``summary=None``).
+
+    Returns
+    -------
+    ndarray, shape (n_rows, D), float64, C-contiguous
+        Without a ``summary``, ``n_rows = n_frames`` and row t is normalized time
+        ``t / (n_frames - 1)`` (with ``phase="dtw"``: the reference's rows); with one, the rows
+        are the mean, the standard deviation (and the weighted RMS velocity). Columns are
+        :func:`feature_channels`.
+    """
+    spec = FeatureSpec() if spec is None else spec
+    columns = _columns(motion, spec)
+    if spec.representation == "positions":
+        data = _joint_positions(motion, spec, columns)
+    else:
+        data = _angle_data(motion, spec, columns)
+    is_angle = np.array([kind == "angle" for _, kind, _ in columns])
+    if np.any(is_angle):
+        a = np.unwrap(data[:, is_angle], axis=0)
+        a -= 2.0 * np.pi * np.round(a.mean(axis=0) / (2.0 * np.pi))
+        data[:, is_angle] = a
+    matrix = _resample(data, spec.n_frames)
+    shift = 0
+    if spec.phase == "harmonic":
+        shift = _phase_shift(matrix, spec, [name for name, _, _ in columns])
+    if spec.representation == "sincos":
+        matrix = _sincos(matrix, is_angle)
+    if spec.summary is not None:  # order-free: phase alignment would only add seams
+        return np.ascontiguousarray(_summary(matrix, spec, motion.duration))
+    if spec.phase == "xcorr":
+        shift = _xcorr_shift(matrix, reference)
+    matrix = np.roll(matrix, -shift, axis=0)
+    if spec.phase == "dtw":
+        matrix = dtw_warp(matrix, _reference_matrix(reference, matrix.shape), spec.dtw_band)
+    return np.ascontiguousarray(matrix)
+
+
+def _angle_data(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
+    """(F, D) values of the angle, position-channel, rotvec and quaternion columns."""
+    sk = motion.skeleton
+    scale = np.pi / 180.0 if sk.angle_unit == "deg" else 1.0
+    values = motion.frames.copy()
+    rot = np.array([channel_kind(c.rsplit(".", 1)[1])[0] == "rotation" for c in motion.channels])
+    values[:, rot] *= scale
+    if spec.heading is not None:
+        _remove_heading(motion, spec, values)
+    data = np.empty((motion.n_frames, len(columns)))
+    per_joint: dict[int, np.ndarray] = {}
+    for d, (_, kind, source) in enumerate(columns):
+        if kind in ("rotvec", "quaternion"):
+            j, k = source
+            if j not in per_joint:
+                joint = sk.joints[j]
+                r = euler_to_matrix(
+                    values[:, _rotation_columns(motion, j)], joint.rotation_order, sk.euler
+                )
+                per_joint[j] = _rotvec_sequence(r) if kind == "rotvec" else _quaternion_sequence(r)
+            data[:, d] = per_joint[j][:, k]
+        else:
+            data[:, d] = values[:, source]
+    return data
+
+
+
+def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
+    """(F, D) joint positions relative to the heading joint, heading removed, over body size."""
+    sk = motion.skeleton
+    pos = motion.positions()
+    first = pos[0]
+    size = sum(float(np.linalg.norm(first[i] - first[j.parent]))
+               for i, j in enumerate(sk.joints) if j.parent >= 0)  # fmt: skip
+    if not size > 0:
+        raise ValueError("positions: the skeleton's bones have zero total length")
+    theta = _removed_heading(motion, spec)
+    turn = rotation_about(_UP[spec.up_axis], -theta)  # (F, 3, 3)
+    rel = pos - pos[:, heading_joint(motion, spec)][:, None, :]
+    rel = np.einsum("fab,fjb->fja", turn, rel) / size
+    return np.stack([rel[:, j, k] for _, _, (j, k) in columns], axis=1)
+
+
+def _summary(matrix: np.ndarray, spec: FeatureSpec, duration: float) -> np.ndarray:
+    """Rows mean, std (and VELOCITY_WEIGHT * RMS velocity per second) of an (n, D) matrix."""
+    rows = [matrix.mean(axis=0), matrix.std(axis=0)]
+    if spec.summary == "stats+velocity":
+        n = matrix.shape[0]
+        if duration > 0:
+            v = np.diff(matrix, axis=0) * ((n - 1) / duration)
+            rows.append(VELOCITY_WEIGHT * np.sqrt(np.mean(v**2, axis=0)))
+        else:
+            rows.append(np.zeros(matrix.shape[1]))
+    return np.stack(rows)
+
+
+
+def _sincos(matrix: np.ndarray, is_rot: np.ndarray) -> np.ndarray:
+    parts = []
+    for d in range(matrix.shape[1]):
+        if is_rot[d]:
+            parts += [np.sin(matrix[:, d]), np.cos(matrix[:, d])]
+        else:
+            parts.append(matrix[:, d])
+    return np.stack(parts, axis=1)
+
+
+def features(
+    motion: Motion, spec: FeatureSpec | None = None, reference: np.ndarray | None = None
+) -> np.ndarray:
+    """Fixed-length feature vector of a motion.
+
+    Parameters
+    ----------
+    motion : Motion
+    spec : FeatureSpec, optional
+        Defaults to ``FeatureSpec()``: 64 frames, all rotation channels, mean heading removed,
+        Euler angles in radians, no phase alignment.
+    reference : ndarray, optional
+        See :func:`feature_matrix` (only for ``phase="xcorr"`` and ``phase="dtw"``).
+
+    Returns
+    -------
+    ndarray, shape (n_rows * D,), float64
+        ``feature_matrix(motion, spec).ravel()`` (row-major); names in :func:`feature_names`.
+    """
+    return feature_matrix(motion, spec, reference).ravel()
+

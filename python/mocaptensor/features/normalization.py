@@ -1,0 +1,120 @@
+"""Per-channel z-score of feature vectors, fitted on training vectors only."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .spec import FeatureSpec, feature_rows
+
+__all__ = ["FeatureNormalizer"]
+
+
+class FeatureNormalizer:
+    """Per-channel z-score of feature vectors, with statistics of the training vectors only.
+
+    Every channel (column of :func:`feature_matrix`) gets one mean and one scale, computed over
+    all frames of all training vectors: for trajectories the mean and standard deviation of its
+    values; for ``summary`` vectors the same numbers recovered from the rows (the mean of the
+    means, and the square root of the mean of ``std**2 + (mean - grand mean)**2``), so that
+    ``transform(features(m, spec))`` equals the summary of the z-scored trajectory.
+    :meth:`transform` subtracts the mean from trajectory and ``mean`` rows and divides every
+    row by the scale. Channels constant over the training set (scale <= ``tol`` times the
+    largest scale) are set to 0.
+
+    Parameters
+    ----------
+    spec : FeatureSpec, optional
+        The spec the vectors were made with (its ``n_frames`` and ``summary`` give the layout);
+        default ``FeatureSpec()``.
+    tol : float, optional
+        Relative threshold of a constant channel [1e-8].
+
+    Attributes
+    ----------
+    mean_ : ndarray, shape (D,)
+    scale_ : ndarray, shape (D,)
+        Standard deviation of each channel over the training frames.
+    active_ : ndarray of bool, shape (D,)
+        Channels that vary in the training set.
+
+    Examples
+    --------
+    >>> norm = FeatureNormalizer(spec).fit(X_train)          # doctest: +SKIP
+    >>> Z_train, Z_test = norm.transform(X_train), norm.transform(X_test)  # doctest: +SKIP
+    """
+
+    def __init__(self, spec: FeatureSpec | None = None, tol: float = 1e-8):
+        self.spec = spec
+        self.tol = tol
+
+    def _rows(self, X, what: str) -> np.ndarray:
+        spec = FeatureSpec() if self.spec is None else self.spec
+        X = np.asarray(X, dtype=np.float64)
+        if X.ndim == 1:
+            X = X[None, :]
+        rows = feature_rows(spec)
+        if X.ndim != 2 or X.shape[1] == 0 or X.shape[1] % rows or X.shape[0] == 0:
+            raise ValueError(
+                f"{what}: expected shape (K, {rows} * D) for {rows} rows per vector, got "
+                f"{np.shape(X)}"
+            )
+        if hasattr(self, "mean_") and X.shape[1] != rows * self.mean_.size:
+            raise ValueError(
+                f"{what}: expected {rows * self.mean_.size} values per vector, got {X.shape[1]}"
+            )
+        return X.reshape(X.shape[0], rows, -1)
+
+    def fit(self, X) -> FeatureNormalizer:
+        """Learn the per-channel statistics.
+
+        Parameters
+        ----------
+        X : array_like, shape (K, T)
+            Training feature vectors of ``self.spec``.
+
+        Returns
+        -------
+        FeatureNormalizer
+            ``self``.
+        """
+        for name in ("mean_", "scale_", "active_"):
+            self.__dict__.pop(name, None)
+        spec = FeatureSpec() if self.spec is None else self.spec
+        R = self._rows(X, "X")
+        if spec.summary is None:
+            flat = R.reshape(-1, R.shape[2])
+            mean, var = flat.mean(axis=0), flat.var(axis=0)
+        else:
+            mean = R[:, 0].mean(axis=0)
+            var = np.mean(R[:, 1] ** 2 + (R[:, 0] - mean) ** 2, axis=0)
+        scale = np.sqrt(var)
+        self.mean_ = mean
+        self.scale_ = scale
+        self.active_ = scale > self.tol * max(float(scale.max()), 1e-300)
+        return self
+
+    def transform(self, X) -> np.ndarray:
+        """Z-score feature vectors with the fitted statistics.
+
+        Parameters
+        ----------
+        X : array_like, shape (K, T) or (T,)
+
+        Returns
+        -------
+        ndarray, same shape as `X`
+        """
+        if not hasattr(self, "mean_"):
+            raise ValueError("this FeatureNormalizer is not fitted yet; call fit() first")
+        spec = FeatureSpec() if self.spec is None else self.spec
+        shape = np.shape(X)
+        R = self._rows(X, "X").copy()
+        inv = np.where(self.active_, 1.0 / np.where(self.active_, self.scale_, 1.0), 0.0)
+        centred = slice(None) if spec.summary is None else slice(0, 1)
+        R[:, centred] -= self.mean_
+        R *= inv
+        return R.reshape(shape)
+
+    def fit_transform(self, X) -> np.ndarray:
+        """``fit(X).transform(X)``."""
+        return self.fit(X).transform(X)

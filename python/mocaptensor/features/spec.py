@@ -1,0 +1,123 @@
+"""FeatureSpec: what a feature vector holds, and its row layout."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["VELOCITY_WEIGHT", "FeatureSpec", "feature_rows"]
+
+_UP = {"x": 0, "y": 1, "z": 2}
+_REPRESENTATIONS = ("euler", "sincos", "rotvec", "quaternion", "positions")
+_SUMMARIES = (None, "stats", "stats+velocity")
+
+#: Weight of the RMS-velocity row of ``summary="stats+velocity"`` against the mean and standard
+#: deviation rows. Velocities per second run a few times larger than the spread of the values
+#: over a take of one to a few seconds; 0.25 was fixed a priori, not tuned on the corpora.
+VELOCITY_WEIGHT = 0.25
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """Parameters of :func:`features` (defaults in brackets).
+
+    Attributes
+    ----------
+    n_frames : int
+        Frames after resampling [64].
+    include : tuple of str or None
+        Patterns of joints or channels to keep; None keeps all [None].
+    exclude : tuple of str
+        Patterns of joints or channels to drop, applied after `include` [()].
+    positions : bool
+        Keep position channels of non-root joints (root translation is always removed) [False].
+    heading : {"mean", "initial", "per_frame", None}
+        Which heading to remove ["mean"].
+    heading_joint : str or None
+        Joint whose orientation defines the heading. None: the root, or, while that joint's rotation
+        is identically zero and it has a single child, that child (so a constant ``joint_Root``
+        above ``Hips`` hands over to ``Hips``) [None].
+    up_axis : {"x", "y", "z"}
+        Vertical axis of the world frame ["y"] (BVH and ASF/AMC use Y up).
+    representation : {"euler", "sincos", "rotvec", "quaternion", "positions"}
+        Angle representation ["euler"]. ``"rotvec"`` replaces the three Euler angles of a joint by
+        the rotation vector (axis times angle, radians) of its local rotation, which stays
+        well-conditioned where Euler angles are near gimbal lock. ``"quaternion"`` replaces the
+        rotation channels of a joint (one to three, all selected) by the unit quaternion of its
+        local rotation, ``w, x, y, z``, with the sign that continues the previous frame's and,
+        for the whole clip, a non-negative mean ``w``. ``"positions"`` replaces all channels by
+        the positions of the joints (forward kinematics, every joint except the heading joint and
+        its ancestors, filtered by `include` / `exclude`) relative to the heading joint, turned by
+        the removed heading (none with ``heading=None``) and divided by the skeleton's total bone
+        length (first frame), so people of different sizes compare.
+    phase : {None, "harmonic", "xcorr", "dtw"}
+        Phase alignment [None]: ``"harmonic"`` and ``"xcorr"`` for cyclic motions (a circular
+        shift), ``"dtw"`` a dynamic-time-warping of the frames onto the reference (any motion).
+    phase_channel : str or None
+        Channel whose first harmonic sets the phase for ``phase="harmonic"`` [None].
+    dtw_band : float or None
+        Sakoe-Chiba band of ``phase="dtw"`` as a fraction of ``n_frames``; None: unconstrained
+        [0.2].
+    summary : {None, "stats", "stats+velocity"}
+        Replace the trajectory by per-channel statistics over time [None] (see the module
+        docstring): 2 or 3 rows of D values instead of ``n_frames``.
+    """
+
+    n_frames: int = 64
+    include: tuple[str, ...] | None = None
+    exclude: tuple[str, ...] = ()
+    positions: bool = False
+    heading: str | None = "mean"
+    heading_joint: str | None = None
+    up_axis: str = "y"
+    representation: str = "euler"
+    phase: str | None = None
+    phase_channel: str | None = None
+    dtw_band: float | None = 0.2
+    summary: str | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_frames, (int, np.integer)) or self.n_frames < 2:
+            raise ValueError(f"n_frames must be an integer >= 2, got {self.n_frames!r}")
+        if self.heading not in ("mean", "initial", "per_frame", None):
+            raise ValueError(
+                f"heading must be 'mean', 'initial', 'per_frame' or None, got {self.heading!r}"
+            )
+        if self.up_axis not in _UP:
+            raise ValueError(f"up_axis must be 'x', 'y' or 'z', got {self.up_axis!r}")
+        if self.representation not in _REPRESENTATIONS:
+            raise ValueError(
+                f"representation must be one of {_REPRESENTATIONS}, got {self.representation!r}"
+            )
+        if self.phase not in (None, "harmonic", "xcorr", "dtw"):
+            raise ValueError(
+                f"phase must be None, 'harmonic', 'xcorr' or 'dtw', got {self.phase!r}"
+            )
+        if self.dtw_band is not None and not (
+            isinstance(self.dtw_band, (int, float, np.integer, np.floating)) and self.dtw_band >= 0
+        ):
+            raise ValueError(f"dtw_band must be None or a number >= 0, got {self.dtw_band!r}")
+        if self.summary not in _SUMMARIES:
+            raise ValueError(f"summary must be one of {_SUMMARIES}, got {self.summary!r}")
+        if self.phase == "harmonic" and not self.phase_channel:
+            raise ValueError("phase='harmonic' needs phase_channel")
+        for name in ("include", "exclude"):
+            value = getattr(self, name)
+            if isinstance(value, str):
+                raise TypeError(f"{name} must be a tuple of patterns, not a string")
+            if value is not None:
+                object.__setattr__(self, name, tuple(value))
+
+
+
+def _row_labels(spec: FeatureSpec) -> list:
+    if spec.summary is None:
+        return list(range(spec.n_frames))
+    return ["mean", "std", "rms_velocity"][: 2 if spec.summary == "stats" else 3]
+
+
+def feature_rows(spec: FeatureSpec | None = None) -> int:
+    """Rows of :func:`feature_matrix`: ``n_frames``, or 2 / 3 with ``summary``."""
+    return len(_row_labels(FeatureSpec() if spec is None else spec))
+

@@ -1,0 +1,64 @@
+"""Data makers and comparisons shared by the recognition tests (not a test module)."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+
+import numpy as np
+
+# PoCL reads its cache folder when the first context is created (lazily, in a test).
+_ROOT = pathlib.Path(__file__).resolve().parents[2]
+os.environ.setdefault("POCL_CACHE_DIR", str(_ROOT / "build" / "pocl-cache-python"))
+
+
+def entrywise_close(a, b, tol=1e-8):
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape
+    # An exact zero (the query equals a cell) is compared absolutely, against the largest score.
+    scale = np.where(b == 0, np.max(np.abs(b)), np.abs(b))
+    err = np.max(np.abs(a - b) / scale)
+    assert err <= tol, f"max entrywise relative error {err:.3g} > {tol:g}"
+
+
+def database(rng, shape):
+    return rng.standard_normal(shape)
+
+
+def clustered_database(rng, M, N, T, noise):
+    """Each action a smooth prototype; each subject a small offset plus noise."""
+    t = np.linspace(0, 1, T)
+    protos = np.stack([np.sin(2 * np.pi * (j + 1) * t + j) for j in range(N)])
+    style = 0.1 * rng.standard_normal((M, 1, T))
+    return protos[None] + style + noise * rng.standard_normal((M, N, T))
+
+def samples(rng, subjects, actions, T, takes, noise=0.05):
+    """Feature vectors: one prototype per action, a style per subject, noise per take."""
+    t = np.linspace(0, 1, T)
+    protos = {a: np.sin(2 * np.pi * (k + 1) * t + k) for k, a in enumerate(actions)}
+    styles = {s: 0.1 * rng.standard_normal(T) for s in subjects}
+    X, S, L = [], [], []
+    for s in subjects:
+        for a in actions:
+            for _ in range(takes):
+                X.append(protos[a] + styles[s] + noise * rng.standard_normal(T))
+                S.append(s)
+                L.append(a)
+    return np.array(X), S, L
+
+
+
+def recognizer(D, criterion="relative", path="fast", floor=1e-12, rank_tol=1e-10,
+               products="auto"):  # fmt: skip
+    """The paper's compiled recognizer, its options spelled as users spell them."""
+    from mocaptensor import _core, options
+
+    return _core.Recognizer(
+        D,
+        options.choose(options.CRITERIA, criterion, "criterion"),
+        options.choose(options.PATHS, path, "path"),
+        floor,
+        rank_tol,
+        None,
+        options.choose(options.PRODUCTS, products, "products"),
+    )
