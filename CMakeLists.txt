@@ -5,13 +5,29 @@ set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# Top level, or pulled in by a parent project's add_subdirectory (which then gets the library and
+# the aliases mocaptensor::mocaptensor, mocaptensor::mocaptensor_static, without our tests).
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(MCT_TOP_LEVEL ON)
+else()
+  set(MCT_TOP_LEVEL OFF)
+endif()
+if(MCT_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(MCT_BUILD_TESTS "Build the C tests (ctest)" ON)
-option(MCT_BUILD_BENCHMARKS "Build the C benchmarks" ON)
+option(MCT_BUILD_TESTS "Build the C tests (ctest)" ${MCT_TOP_LEVEL})
+option(MCT_BUILD_BENCHMARKS "Build the C benchmarks" ${MCT_TOP_LEVEL})
 option(MCT_BUILD_PYTHON "Build the pybind11 extension mocaptensor._core" OFF)
+# The wheel (MCT_BUILD_PYTHON) installs only the extension, never the C library.
+if(MCT_TOP_LEVEL AND NOT MCT_BUILD_PYTHON)
+  set(MCT_INSTALL_DEFAULT ON)
+else()
+  set(MCT_INSTALL_DEFAULT OFF)
+endif()
+option(MCT_INSTALL "Install the C library, its header, CMake package and pkg-config file"
+       ${MCT_INSTALL_DEFAULT})
+include(GNUInstallDirs)
 
 find_package(OpenCL REQUIRED)
 find_package(PkgConfig REQUIRED)
@@ -40,24 +56,66 @@ set(MCT_SOURCES lib/status.c lib/kernels.c lib/context.c lib/tensor.c lib/linalg
                 lib/parallel.c lib/hosvd.c lib/database.c lib/recognize.c lib/recognize_fast.c
                 lib/recognize_batch.c lib/multilinear.c lib/nearest.c lib/loso.c ${MCT_EMBED_C})
 
+# Compiled once, hidden by default: only the declarations marked MCT_API in mocaptensor.h are
+# exported from the shared library. The static library keeps every object's symbols (the
+# C tests and benchmarks use lib/internal.h through it).
 add_library(mct_objects OBJECT ${MCT_SOURCES})
 target_include_directories(mct_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
 target_compile_definitions(mct_objects PRIVATE CL_TARGET_OPENCL_VERSION=120)
 target_link_libraries(mct_objects PUBLIC OpenCL::OpenCL PkgConfig::LAPACKE PkgConfig::OPENBLAS
                                          Threads::Threads m)
+set_target_properties(mct_objects PROPERTIES C_VISIBILITY_PRESET hidden)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(mct_objects PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
 endif()
+if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
+  # Hidden functions get inlined into their callers, and GCC 12 then reports a, i, b of
+  # tensor.c's check_mode_args callers as maybe uninitialized: false (they are set on every
+  # path that reads them). To drop once tensor.c initializes them.
+  set_source_files_properties(lib/tensor.c PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+endif()
 
+# The dependencies are PRIVATE: the public header has no OpenCL or LAPACK type, so users of the
+# shared library need none of them; the static library's export still lists them to link
+# ($<LINK_ONLY:...>), and mocaptensorConfig.cmake finds them again for it.
 add_library(mocaptensor SHARED $<TARGET_OBJECTS:mct_objects>)
 add_library(mocaptensor_static STATIC $<TARGET_OBJECTS:mct_objects>)
 foreach(t mocaptensor mocaptensor_static)
-  target_include_directories(${t} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
-  target_link_libraries(${t} PUBLIC OpenCL::OpenCL PkgConfig::LAPACKE PkgConfig::OPENBLAS
-                                    Threads::Threads m)
+  target_include_directories(${t} PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/lib>
+                                         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(${t} PRIVATE OpenCL::OpenCL PkgConfig::LAPACKE PkgConfig::OPENBLAS
+                                     Threads::Threads m)
+  add_library(mocaptensor::${t} ALIAS ${t})
 endforeach()
 set_target_properties(mocaptensor_static PROPERTIES OUTPUT_NAME mocaptensor)
-set_target_properties(mocaptensor PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
+# A version script made from the MCT_API declarations of mocaptensor.h keeps every other symbol
+# local, also those that -fvisibility=hidden does not hide (GCC leaves target_clones' ifunc
+# mct_rank1_svd_ex global).
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang" AND CMAKE_SYSTEM_NAME MATCHES "Linux|BSD")
+  file(READ ${CMAKE_CURRENT_SOURCE_DIR}/lib/mocaptensor.h MCT_HEADER)
+  string(REGEX MATCHALL "\nMCT_API [^(;]*[ *]mct_[a-z0-9_]+[(]" MCT_API_DECLS "${MCT_HEADER}")
+  set(MCT_MAP "{\n  global:\n")
+  foreach(decl ${MCT_API_DECLS})
+    string(REGEX MATCH "mct_[a-z0-9_]+[(]$" name "${decl}")
+    string(REPLACE "(" "" name "${name}")
+    string(APPEND MCT_MAP "    ${name};\n")
+  endforeach()
+  string(APPEND MCT_MAP "  local:\n    *;\n};\n")
+  file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/mocaptensor.map CONTENT "${MCT_MAP}")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+               ${CMAKE_CURRENT_SOURCE_DIR}/lib/mocaptensor.h)
+  target_link_options(mocaptensor PRIVATE
+                      "LINKER:--version-script=${CMAKE_CURRENT_BINARY_DIR}/mocaptensor.map")
+  set_target_properties(mocaptensor PROPERTIES LINK_DEPENDS ${CMAKE_CURRENT_BINARY_DIR}/mocaptensor.map)
+endif()
+# While the major version is 0 a minor release may change the ABI (the option structs are
+# returned by value), so the soname carries the minor: libmocaptensor.so.0.1.
+set_target_properties(mocaptensor PROPERTIES VERSION ${PROJECT_VERSION}
+                      SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+
+if(MCT_INSTALL)
+  include(cmake/install.cmake)
+endif()
 
 if(MCT_BUILD_TESTS AND NOT MCT_BUILD_PYTHON)
   enable_testing()

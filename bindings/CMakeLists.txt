@@ -12,6 +12,11 @@ find_package(pybind11 CONFIG REQUIRED)
 
 pybind11_add_module(_core MODULE core.cpp marshal.hpp)
 target_link_libraries(_core PRIVATE mocaptensor_static)
+# The archive's public mct_* functions stay inside the module: it exports PyInit__core only, so
+# it cannot clash with a libmocaptensor.so loaded in the same process.
+if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  target_link_options(_core PRIVATE "LINKER:--exclude-libs,ALL")
+endif()
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(_core PRIVATE -Wall -Wextra)
 endif()

@@ -25,6 +25,16 @@
 extern "C" {
 #endif
 
+/* Marks the public functions: the library is built with -fvisibility=hidden, so only these are
+ * exported from libmocaptensor.so. Harmless for the static library and for the caller. */
+#ifndef MCT_API
+#if defined(__GNUC__) || defined(__clang__)
+#define MCT_API __attribute__((visibility("default")))
+#else
+#define MCT_API
+#endif
+#endif
+
 #define MCT_VERSION_MAJOR 0
 #define MCT_VERSION_MINOR 1
 #define MCT_VERSION_PATCH 0
@@ -47,10 +57,10 @@ typedef enum mct_status {
 } mct_status;
 
 /** Fixed text for a status; never NULL (unknown codes give "unknown status"). */
-const char *mct_status_string(mct_status s);
+MCT_API const char *mct_status_string(mct_status s);
 
 /** "MAJOR.MINOR.PATCH" of the library that is linked. */
-const char *mct_version_string(void);
+MCT_API const char *mct_version_string(void);
 
 /* ------------------------------------------------------------------------ */
 /* Context: OpenCL platform, device, queue, built programs, last error.      */
@@ -70,7 +80,7 @@ typedef struct mct_context_options {
 } mct_context_options;
 
 /** Options with every field at its default (all NULL). */
-mct_context_options mct_context_options_default(void);
+MCT_API mct_context_options mct_context_options_default(void);
 
 /**
  * Create a context on the first OpenCL device with fp64 that matches the
@@ -78,12 +88,12 @@ mct_context_options mct_context_options_default(void);
  * NULL, up to detail_size bytes of the reason are written there (a context
  * that could not be created has no last error of its own).
  */
-mct_status mct_context_create(const mct_context_options *opts, mct_context **out, char *detail,
-                              size_t detail_size);
-void mct_context_destroy(mct_context *ctx);
+MCT_API mct_status mct_context_create(const mct_context_options *opts, mct_context **out,
+                                      char *detail, size_t detail_size);
+MCT_API void mct_context_destroy(mct_context *ctx);
 
 /** Detail of the last failed call on ctx ("" after a success); never NULL. */
-const char *mct_context_last_error(const mct_context *ctx);
+MCT_API const char *mct_context_last_error(const mct_context *ctx);
 
 typedef struct mct_device_info {
     char platform[256];      /* platform name                  */
@@ -95,14 +105,14 @@ typedef struct mct_device_info {
     int is_cpu;              /* 1 for a CPU device, 0 otherwise */
 } mct_device_info;
 
-mct_status mct_context_device_info(const mct_context *ctx, mct_device_info *info);
+MCT_API mct_status mct_context_device_info(const mct_context *ctx, mct_device_info *info);
 
 /**
  * List every OpenCL device of every platform (for `mocaptensor info`):
  * writes up to `cap` entries to `infos` (which may be NULL when cap is 0)
  * and the total number to *count. Devices without fp64 are listed too.
  */
-mct_status mct_list_devices(mct_device_info *infos, size_t cap, size_t *count);
+MCT_API mct_status mct_list_devices(mct_device_info *infos, size_t cap, size_t *count);
 
 /* ------------------------------------------------------------------------ */
 /* Tensor operations (float64, C order, order 1..MCT_MAX_ORDER).             */
@@ -119,15 +129,15 @@ typedef enum mct_unfold_order {
 } mct_unfold_order;
 
 /** Number of elements of a shape; MCT_ERR_OVERFLOW if it does not fit. */
-mct_status mct_shape_size(const size_t *shape, size_t order, size_t *size);
+MCT_API mct_status mct_shape_size(const size_t *shape, size_t order, size_t *size);
 
 /** out (shape[mode] x size/shape[mode]) = the mode-`mode` unfolding of x. */
-mct_status mct_unfold(mct_context *ctx, const double *x, const size_t *shape, size_t order,
-                      size_t mode, mct_unfold_order uorder, double *out);
+MCT_API mct_status mct_unfold(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                              size_t mode, mct_unfold_order uorder, double *out);
 
 /** Inverse of mct_unfold: x (shape) from its unfolding `mat`. */
-mct_status mct_fold(mct_context *ctx, const double *mat, const size_t *shape, size_t order,
-                    size_t mode, mct_unfold_order uorder, double *x);
+MCT_API mct_status mct_fold(mct_context *ctx, const double *mat, const size_t *shape, size_t order,
+                            size_t mode, mct_unfold_order uorder, double *x);
 
 /**
  * Mode-n product y = x x_n U. U is rows x shape[mode] (C order) when
@@ -135,8 +145,9 @@ mct_status mct_fold(mct_context *ctx, const double *mat, const size_t *shape, si
  * x x_n U^T, rows being U's column count). y has x's shape with
  * shape[mode] replaced by `rows`.
  */
-mct_status mct_mode_dot(mct_context *ctx, const double *x, const size_t *shape, size_t order,
-                        size_t mode, const double *u, size_t rows, int transpose, double *y);
+MCT_API mct_status mct_mode_dot(mct_context *ctx, const double *x, const size_t *shape,
+                                size_t order, size_t mode, const double *u, size_t rows,
+                                int transpose, double *y);
 
 /**
  * Multi-mode product y = x x_{modes[0]} U_0 x_{modes[1]} U_1 ... with the
@@ -144,21 +155,22 @@ mct_status mct_mode_dot(mct_context *ctx, const double *x, const size_t *shape, 
  * modes[k]. Modes must be distinct. Intermediates stay on the device.
  * out_shape (order entries) receives y's shape when not NULL.
  */
-mct_status mct_multi_mode_dot(mct_context *ctx, const double *x, const size_t *shape, size_t order,
-                              const size_t *modes, size_t nfactors, const double *const *u,
-                              const size_t *rows, int transpose, double *y, size_t *out_shape);
+MCT_API mct_status mct_multi_mode_dot(mct_context *ctx, const double *x, const size_t *shape,
+                                      size_t order, const size_t *modes, size_t nfactors,
+                                      const double *const *u, const size_t *rows, int transpose,
+                                      double *y, size_t *out_shape);
 
 /** gram (shape[mode] x shape[mode]) = X_(n) X_(n)^T (independent of the unfolding order). */
-mct_status mct_unfolding_gram(mct_context *ctx, const double *x, const size_t *shape, size_t order,
-                              size_t mode, double *gram);
+MCT_API mct_status mct_unfolding_gram(mct_context *ctx, const double *x, const size_t *shape,
+                                      size_t order, size_t mode, double *gram);
 
 /**
  * Inner products of all mode-n fibres: with F = size/shape[mode] fibres
  * x[i_1..:..i_N] numbered in C order of the remaining indices, out (F x F)
  * holds <fibre_p, fibre_q> = (X_(n)^T X_(n))[p, q] in NumPy unfolding order.
  */
-mct_status mct_fibre_gram(mct_context *ctx, const double *x, const size_t *shape, size_t order,
-                          size_t mode, double *out);
+MCT_API mct_status mct_fibre_gram(mct_context *ctx, const double *x, const size_t *shape,
+                                  size_t order, size_t mode, double *out);
 
 /* ------------------------------------------------------------------------ */
 /* N-mode SVD (HOSVD).                                                        */
@@ -181,7 +193,7 @@ typedef struct mct_hosvd_options {
     mct_factor_method method;
 } mct_hosvd_options;
 
-mct_hosvd_options mct_hosvd_options_default(void);
+MCT_API mct_hosvd_options mct_hosvd_options_default(void);
 
 typedef struct mct_hosvd mct_hosvd;
 
@@ -190,21 +202,22 @@ typedef struct mct_hosvd mct_hosvd;
  * rank[n]); core Z = x x_1 U_1^T ... x_N U_N^T. Column signs: the entry of
  * largest magnitude of every factor column is positive (ties: the first).
  */
-mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *shape, size_t order,
-                             const mct_hosvd_options *opts, mct_hosvd **out);
-void mct_hosvd_destroy(mct_hosvd *h);
+MCT_API mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *shape,
+                                     size_t order, const mct_hosvd_options *opts, mct_hosvd **out);
+MCT_API void mct_hosvd_destroy(mct_hosvd *h);
 
-size_t mct_hosvd_order(const mct_hosvd *h);
+MCT_API size_t mct_hosvd_order(const mct_hosvd *h);
 /** rank (order entries) receives the core's shape. */
-void mct_hosvd_ranks(const mct_hosvd *h, size_t *rank);
+MCT_API void mct_hosvd_ranks(const mct_hosvd *h, size_t *rank);
 /** Copy the core (prod(rank) values). */
-mct_status mct_hosvd_core(const mct_hosvd *h, double *core);
+MCT_API mct_status mct_hosvd_core(const mct_hosvd *h, double *core);
 /** Copy factor n (shape[n] x rank[n], C order). */
-mct_status mct_hosvd_factor(const mct_hosvd *h, size_t mode, double *u);
+MCT_API mct_status mct_hosvd_factor(const mct_hosvd *h, size_t mode, double *u);
 /** Copy the singular values of X_(n), all min(I_n, J_n) of them, descending. */
-mct_status mct_hosvd_singular_values(const mct_hosvd *h, size_t mode, double *s, size_t *count);
+MCT_API mct_status mct_hosvd_singular_values(const mct_hosvd *h, size_t mode, double *s,
+                                             size_t *count);
 /** x_hat = Z x_1 U_1 ... x_N U_N (the tensor's shape). */
-mct_status mct_hosvd_reconstruct(mct_context *ctx, const mct_hosvd *h, double *x_hat);
+MCT_API mct_status mct_hosvd_reconstruct(mct_context *ctx, const mct_hosvd *h, double *x_hat);
 
 /* ------------------------------------------------------------------------ */
 /* The paper's recognizer (core substitution), see docs/design.md.           */
@@ -253,25 +266,26 @@ typedef struct mct_recognizer_options {
     double rank_tol;
 } mct_recognizer_options;
 
-mct_recognizer_options mct_recognizer_options_default(void);
+MCT_API mct_recognizer_options mct_recognizer_options_default(void);
 
 typedef struct mct_recognizer mct_recognizer;
 
 /** Build a recognizer from the database D (M x N x T); D is copied. */
-mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
-                                 const mct_recognizer_options *opts, mct_recognizer **out);
-void mct_recognizer_destroy(mct_recognizer *r);
+MCT_API mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, size_t n,
+                                         size_t t, const mct_recognizer_options *opts,
+                                         mct_recognizer **out);
+MCT_API void mct_recognizer_destroy(mct_recognizer *r);
 
 /** The database core's shape (3 entries). */
-void mct_recognizer_ranks(const mct_recognizer *r, size_t *rank);
+MCT_API void mct_recognizer_ranks(const mct_recognizer *r, size_t *rank);
 
 /**
  * Score Q queries (Q x T): scores (Q x M x N) receives E_ij for every query,
  * best (Q x 2, may be NULL) the argmin (i*, j*) of each; ties go to the
  * smallest flat index i * N + j.
  */
-mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, double *scores,
-                         size_t *best);
+MCT_API mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, double *scores,
+                                 size_t *best);
 
 /**
  * Seconds spent by the fast and svd paths since the recognizer was created, by
@@ -282,7 +296,7 @@ mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, dou
  * (device products only). Parallel host phases are split in proportion to their
  * thread time.
  */
-void mct_recognizer_timings(const mct_recognizer *r, double seconds[4]);
+MCT_API void mct_recognizer_timings(const mct_recognizer *r, double seconds[4]);
 
 /**
  * Leave-one-subject-out on D (M x N x T): for each subject p, a recognizer
@@ -291,9 +305,10 @@ void mct_recognizer_timings(const mct_recognizer *r, double seconds[4]);
  * action (column); predicted (M x N x 2, may be NULL) receives (i*, j*) of
  * each query, i* numbered among all M subjects. Needs M >= 2.
  */
-mct_status mct_leave_one_subject_out(mct_context *ctx, const double *d, size_t m, size_t n,
-                                     size_t t, const mct_recognizer_options *opts, double *accuracy,
-                                     size_t *confusion, size_t *predicted);
+MCT_API mct_status mct_leave_one_subject_out(mct_context *ctx, const double *d, size_t m, size_t n,
+                                             size_t t, const mct_recognizer_options *opts,
+                                             double *accuracy, size_t *confusion,
+                                             size_t *predicted);
 
 /* ------------------------------------------------------------------------ */
 /* Beyond the paper: multilinear, nearest-neighbour and PCA recognizers      */
@@ -337,7 +352,7 @@ typedef struct mct_multilinear_options {
     double ridge;
 } mct_multilinear_options;
 
-mct_multilinear_options mct_multilinear_options_default(void);
+MCT_API mct_multilinear_options mct_multilinear_options_default(void);
 
 typedef struct mct_multilinear mct_multilinear;
 
@@ -348,16 +363,17 @@ typedef struct mct_multilinear mct_multilinear;
  * pinv(Z_(3)) ((r1 r2) x r3), so a query costs one pass over T (U3^T d on
  * the device) plus products with these small matrices.
  */
-mct_status mct_multilinear_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
-                                  const mct_multilinear_options *opts, mct_multilinear **out);
-void mct_multilinear_destroy(mct_multilinear *ml);
+MCT_API mct_status mct_multilinear_create(mct_context *ctx, const double *d, size_t m, size_t n,
+                                          size_t t, const mct_multilinear_options *opts,
+                                          mct_multilinear **out);
+MCT_API void mct_multilinear_destroy(mct_multilinear *ml);
 
 /** The core's shape (r1, r2, r3). */
-void mct_multilinear_ranks(const mct_multilinear *ml, size_t *rank);
+MCT_API void mct_multilinear_ranks(const mct_multilinear *ml, size_t *rank);
 /** Copy U_{mode+1}: U1 (M x r1), U2 (N x r2) or U3 (T x r3), C order. */
-mct_status mct_multilinear_factor(const mct_multilinear *ml, size_t mode, double *u);
+MCT_API mct_status mct_multilinear_factor(const mct_multilinear *ml, size_t mode, double *u);
 /** Copy the core Z (r1 x r2 x r3). */
-mct_status mct_multilinear_core(const mct_multilinear *ml, double *core);
+MCT_API mct_status mct_multilinear_core(const mct_multilinear *ml, double *core);
 
 /**
  * Per-action least squares for Q queries d (Q x T):
@@ -368,8 +384,8 @@ mct_status mct_multilinear_core(const mct_multilinear *ml, double *core);
  * residuals (Q x N), signatures (Q x N x r1: p_a for every action) and best
  * (Q x 2: person i*, action j*) may each be NULL.
  */
-mct_status mct_multilinear_recognize(mct_multilinear *ml, const double *queries, size_t q,
-                                     double *residuals, double *signatures, size_t *best);
+MCT_API mct_status mct_multilinear_recognize(mct_multilinear *ml, const double *queries, size_t q,
+                                             double *residuals, double *signatures, size_t *best);
 
 /**
  * Multilinear projection: simultaneous person and action of Q queries.
@@ -383,16 +399,16 @@ mct_status mct_multilinear_recognize(mct_multilinear *ml, const double *queries,
  * (Q x r1) = s u and action (Q x r2) = v, with the sign making
  * <U2[j*,:], v> >= 0, so R ~ person action^T. Every output may be NULL.
  */
-mct_status mct_multilinear_project(mct_multilinear *ml, const double *queries, size_t q,
-                                   double *action_sim, double *person_sim, double *person,
-                                   double *action, size_t *best);
+MCT_API mct_status mct_multilinear_project(mct_multilinear *ml, const double *queries, size_t q,
+                                           double *action_sim, double *person_sim, double *person,
+                                           double *action, size_t *best);
 
 /**
  * Synthesis: motions[q] (T) = Z x1 p_q x2 U2[a_q,:] x3 U3 = B_{a_q} p_q for
  * the signatures p (Q x r1) and actions a (Q entries below N).
  */
-mct_status mct_multilinear_synthesize(mct_multilinear *ml, const double *signatures,
-                                      const size_t *actions, size_t q, double *motions);
+MCT_API mct_status mct_multilinear_synthesize(mct_multilinear *ml, const double *signatures,
+                                              const size_t *actions, size_t q, double *motions);
 
 /* Nearest neighbour, nearest class mean and PCA over labelled samples. */
 typedef struct mct_nearest_options {
@@ -409,7 +425,7 @@ typedef struct mct_nearest_options {
     double pca_energy;
 } mct_nearest_options;
 
-mct_nearest_options mct_nearest_options_default(void);
+MCT_API mct_nearest_options mct_nearest_options_default(void);
 
 typedef struct mct_nearest mct_nearest;
 
@@ -421,14 +437,15 @@ typedef struct mct_nearest mct_nearest;
  * samples' mean; components = the leading right singular vectors of the
  * centred S x T matrix, each with its largest-magnitude entry positive).
  */
-mct_status mct_nearest_create(mct_context *ctx, const double *x, size_t s, size_t t,
-                              const size_t *labels, const mct_nearest_options *opts,
-                              mct_nearest **out);
-void mct_nearest_destroy(mct_nearest *nn);
+MCT_API mct_status mct_nearest_create(mct_context *ctx, const double *x, size_t s, size_t t,
+                                      const size_t *labels, const mct_nearest_options *opts,
+                                      mct_nearest **out);
+MCT_API void mct_nearest_destroy(mct_nearest *nn);
 
 /** Number of prototypes P (S, or C for the class mean), classes C, and the
  * length of a prototype (T, or the PCA rank). Any pointer may be NULL. */
-void mct_nearest_sizes(const mct_nearest *nn, size_t *prototypes, size_t *classes, size_t *length);
+MCT_API void mct_nearest_sizes(const mct_nearest *nn, size_t *prototypes, size_t *classes,
+                               size_t *length);
 
 /**
  * Classify Q queries (Q x T): distances (Q x P) = squared Euclidean distance
@@ -437,8 +454,8 @@ void mct_nearest_sizes(const mct_nearest *nn, size_t *prototypes, size_t *classe
  * 0); nearest (Q) = the index of the least (ties: the smallest), label (Q) =
  * its label. Each output may be NULL.
  */
-mct_status mct_nearest_classify(mct_nearest *nn, const double *queries, size_t q, double *distances,
-                                size_t *nearest, size_t *label);
+MCT_API mct_status mct_nearest_classify(mct_nearest *nn, const double *queries, size_t q,
+                                        double *distances, size_t *nearest, size_t *label);
 
 /** Options of every method, for mct_leave_one_subject_out_samples. */
 typedef struct mct_method_options {
@@ -448,7 +465,7 @@ typedef struct mct_method_options {
     mct_nearest_options nearest; /* its `method` is ignored: the field above decides */
 } mct_method_options;
 
-mct_method_options mct_method_options_default(void);
+MCT_API mct_method_options mct_method_options_default(void);
 
 /**
  * Leave-one-subject-out over S labelled takes x (S x T), every take a query
@@ -466,10 +483,12 @@ mct_method_options mct_method_options_default(void);
  * numbered as in `subjects` (the nearest sample's subject for nearest and
  * PCA; MCT_NO_SUBJECT for the class mean).
  */
-mct_status mct_leave_one_subject_out_samples(mct_context *ctx, const double *x, size_t s, size_t t,
-                                             const size_t *subjects, const size_t *labels,
-                                             const mct_method_options *opts, double *accuracy,
-                                             size_t *confusion, size_t *predicted);
+MCT_API mct_status mct_leave_one_subject_out_samples(mct_context *ctx, const double *x, size_t s,
+                                                     size_t t, const size_t *subjects,
+                                                     const size_t *labels,
+                                                     const mct_method_options *opts,
+                                                     double *accuracy, size_t *confusion,
+                                                     size_t *predicted);
 
 #ifdef __cplusplus
 }

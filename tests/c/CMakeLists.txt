@@ -36,6 +36,30 @@ string(SUBSTRING "${MCT_C_REST}" 0 ${MCT_C_LEN} MCT_C_EXAMPLE)
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/readme_example.c "${MCT_C_EXAMPLE}\n")
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/README.md)
 add_executable(readme_example ${CMAKE_CURRENT_BINARY_DIR}/readme_example.c)
-target_link_libraries(readme_example PRIVATE mocaptensor)
+# The shared library brings its own dependencies; m is for the example's own sin().
+target_link_libraries(readme_example PRIVATE mocaptensor m)
 add_test(NAME c_readme_example COMMAND readme_example)
 set_tests_properties(c_readme_example PROPERTIES ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
+
+# The installed library, as its users see it: `cmake --install` of this build into a fresh
+# prefix (test c_install, run once: the fixture mct_installed), then the README example built
+# against that prefix by find_package(mocaptensor) + mocaptensor::mocaptensor (and _static),
+# and by pkg-config (tests/consumer/consumer.cmake does each step).
+if(MCT_INSTALL)
+  set(MCT_CONSUMER ${CMAKE_COMMAND} -DPREFIX=${CMAKE_BINARY_DIR}/install-test
+                   -DLIBDIR=${CMAKE_INSTALL_LIBDIR} -DCONFIG=$<CONFIG>
+                   -DEXAMPLE=${CMAKE_CURRENT_BINARY_DIR}/readme_example.c -DCC=${CMAKE_C_COMPILER})
+  set(MCT_CONSUMER_SCRIPT -P ${PROJECT_SOURCE_DIR}/tests/consumer/consumer.cmake)
+  add_test(NAME c_install COMMAND ${MCT_CONSUMER} -DMODE=install -DBUILD_DIR=${CMAKE_BINARY_DIR}
+                                  ${MCT_CONSUMER_SCRIPT})
+  add_test(NAME c_consumer_find_package
+           COMMAND ${MCT_CONSUMER} -DMODE=find_package "-DGENERATOR=${CMAKE_GENERATOR}"
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-find-package ${MCT_CONSUMER_SCRIPT})
+  add_test(NAME c_consumer_pkg_config
+           COMMAND ${MCT_CONSUMER} -DMODE=pkg_config -DPKG_CONFIG=${PKG_CONFIG_EXECUTABLE}
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-pkg-config ${MCT_CONSUMER_SCRIPT})
+  set_tests_properties(c_install PROPERTIES FIXTURES_SETUP mct_installed)
+  set_tests_properties(c_consumer_find_package c_consumer_pkg_config PROPERTIES
+    FIXTURES_REQUIRED mct_installed
+    ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
+endif()
