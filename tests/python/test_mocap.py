@@ -1,11 +1,13 @@
 """BVH and ASF/AMC readers, the BVH writer, Euler conventions and forward kinematics."""
 
+import hashlib
 import itertools
 import re
 
 import numpy as np
 import pytest
 
+from mocaptensor.corpus import data_root
 from mocaptensor.mocap.asfamc import read_amc, read_asf, read_asf_amc
 from mocaptensor.mocap.bvh import read_bvh, write_bvh
 from mocaptensor.mocap.motion import (
@@ -101,7 +103,8 @@ def test_bvh_line_endings_give_identical_motions(tmp_path):
          "invalid number 'x' in frame 0"),
         (("CHANNELS 3 Xrotation  Yrotation", "CHANNELS 3 Xrotation  Wrotation"), "\t\tCHANNELS 3 X",
          "unknown channel 'Wrotation'"),
-        (("OFFSET 3 -2 0", "OFFSET 3 -2 zero"), "\t\tOFFSET 3", "expected a number"),
+        (("OFFSET 3 -2 0", "OFFSET 3 -2 zero"), "\t\tOFFSET 3",
+         "invalid number 'zero' in OFFSET of Leg"),
         (("Frame Time: 0.025", "Frame Time: 0"), "Frame Time", "frame time must be positive"),
         (("Frames: 3", "Frames: three"), "Frames:", "invalid frame count"),
     ],
@@ -126,8 +129,14 @@ def test_bvh_frame_count_mismatch(tmp_path):
 
 
 def test_bvh_structure_errors(tmp_path):
-    with pytest.raises(ValueError, match=r"x\.bvh:\d+: no MOTION section"):
-        read_bvh(write(tmp_path, "x.bvh", BVH.replace("MOTION", "MOTON")))
+    text = BVH.replace("MOTION", "MOTON")
+    with pytest.raises(
+        ValueError, match=re.escape(f"x.bvh:{line_of(text, 'MOTON')}: expected 'ROOT' or 'MOTION'")
+    ):
+        read_bvh(write(tmp_path, "x.bvh", text))
+    text = BVH[: BVH.index("MOTION")]
+    with pytest.raises(ValueError, match=re.escape(f"x.bvh:{len(text.splitlines())}: no MOTION")):
+        read_bvh(write(tmp_path, "x.bvh", text))
     text = BVH.replace("\t\tOFFSET 3 -2 0\n", "")
     with pytest.raises(ValueError, match=r"x\.bvh:\d+: joint 'Leg' has no OFFSET"):
         read_bvh(write(tmp_path, "x.bvh", text))
@@ -352,3 +361,53 @@ def test_asf_errors_name_file_and_line(tmp_path):
         ValueError, match=re.escape(f"t.asf:{line_of(text, '    dof rw')}: unknown")
     ):
         read_asf(write(tmp_path, "t.asf", text))
+
+
+# ------------------------------------------------------------------------------ real corpora
+def _digest_skeleton(h, sk):
+    for j in sk.joints:
+        h.update(repr((j.name, j.parent, list(j.channels))).encode())
+        h.update(np.ascontiguousarray(j.offset, dtype=np.float64).tobytes())
+        for s in j.end_sites:
+            h.update(np.asarray(s, dtype=np.float64).tobytes())
+        if j.axis is not None:
+            h.update(np.asarray(j.axis, dtype=np.float64).tobytes())
+    h.update(repr((sk.euler, sk.position_channels, sk.angle_unit)).encode())
+
+
+def _digest_motion(h, m):
+    h.update(repr(list(m.channels)).encode())
+    h.update(repr(m.frame_rate).encode())
+    h.update(repr(m.frames.shape).encode())
+    h.update(m.frames.tobytes())
+    _digest_skeleton(h, m.skeleton)
+
+
+# SHA-256 (first 16 hex digits) of what the readers before issue 14 (which read whole files
+# into line lists) made of the real files, computed once with that code; the streaming readers
+# must give the same bits.
+BANDAI_DIGEST = "b9129d2a8dddec1d"  # all 174 BVH files of bandai_dataset1/data
+HDM05_TEST_DIGEST = "1d91795619200d95"  # the ASF/AMC files of hdm05_subset/test
+
+
+def test_real_corpora_parse_exactly_as_before():
+    root = data_root()
+    if root is None or not (root / "bandai_dataset1").is_dir():
+        pytest.skip("MOCAPTENSOR_DATA not set and ../shared/data absent")
+    h = hashlib.sha256()
+    files = sorted((root / "bandai_dataset1" / "data").glob("*.bvh"))
+    assert len(files) == 174
+    for f in files:
+        _digest_motion(h, read_bvh(f))
+    assert h.hexdigest()[:16] == BANDAI_DIGEST
+    h = hashlib.sha256()
+    skeletons = {}
+    amcs = sorted((root / "hdm05_subset" / "test").glob("*/*.amc"))
+    assert len(amcs) == 99
+    for f in amcs:
+        asf = f.parent / ("_".join(f.name.split("_")[:2]) + ".asf")
+        if asf not in skeletons:
+            skeletons[asf] = read_asf(asf)
+            _digest_skeleton(h, skeletons[asf])
+        _digest_motion(h, read_amc(f, skeletons[asf]))
+    assert h.hexdigest()[:16] == HDM05_TEST_DIGEST

@@ -10,13 +10,14 @@ applied). Malformed input raises ``ValueError("<file>:<line>: ...")``.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from .motion import Joint, Motion, Skeleton, channel_kind, euler_to_matrix
+from .text import INTEGER, RowBuffer, fast_numbers, parse_numbers, read_lines
 
 __all__ = ["read_amc", "read_asf", "read_asf_amc"]
 
@@ -32,17 +33,18 @@ class _Bone:
     dof: list[str] = field(default_factory=list)
 
 
-def _lines(path: str | os.PathLike) -> list[str]:
-    return Path(path).read_bytes().decode("latin-1").splitlines()
+_ROOT_CHANNELS = ("TX", "TY", "TZ", "RX", "RY", "RZ")
 
 
 def _floats(where: str, n: int, parts: list[str], count: int, what: str) -> np.ndarray:
     if len(parts) < count:
         raise ValueError(f"{where}:{n}: {what} needs {count} numbers, got {len(parts)}")
-    try:
-        return np.array([float(p) for p in parts[:count]])
-    except ValueError:
-        raise ValueError(f"{where}:{n}: {what}: invalid number in {' '.join(parts)!r}") from None
+    return np.array(parse_numbers(parts[:count], f"{where}:{n}", what))
+
+
+def _tip(bone: _Bone) -> np.ndarray:
+    assert bone.direction is not None and bone.length is not None  # checked at the bone's 'end'
+    return bone.direction * bone.length
 
 
 def _axis_order(where: str, n: int, text: str) -> str:
@@ -52,12 +54,15 @@ def _axis_order(where: str, n: int, text: str) -> str:
     return order
 
 
-def read_asf(path: str | os.PathLike) -> Skeleton:
+def read_asf(path: str | os.PathLike[str], max_bytes: int | None = None) -> Skeleton:
     """Read an ASF skeleton.
 
     Parameters
     ----------
     path : str or path-like
+        A regular file (see :func:`mocaptensor.mocap.text.open_checked`), read as Latin-1.
+    max_bytes : int, optional
+        Size cap; default ``$MOCAPTENSOR_MAX_FILE_BYTES`` or 256 MiB.
 
     Returns
     -------
@@ -71,10 +76,15 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
     Raises
     ------
     ValueError
-        ``"<file>:<line>: ..."`` for malformed input.
+        ``"<file>:<line>: ..."`` for malformed input: among others numbers outside the strict
+        grammar of :func:`~mocaptensor.mocap.text.parse_number` or not finite (length,
+        direction, axis, root position and orientation), repeated root channels or dofs, a root
+        ``order`` other than translations and rotations.
+    OSError
+        If the file cannot be opened.
     """
-    where = str(path)
-    lines = _lines(path)
+    where = os.fspath(path)
+    last = 1
     section = None
     angle_unit = "deg"
     root_order: list[str] = []
@@ -86,7 +96,8 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
     children: dict[str, list[str]] = {}
     child_line: dict[str, int] = {}
     hierarchy_open = False
-    for n, raw in enumerate(lines, start=1):
+    for n, raw in read_lines(path, "latin-1", max_bytes):
+        last = n
         parts = raw.split()
         if not parts or parts[0].startswith("#"):
             continue
@@ -108,11 +119,11 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
         elif section == ":root":
             if key == "order":
                 root_order = parts[1:]
-                for tok in root_order:
-                    try:
-                        channel_kind(tok)
-                    except ValueError:
-                        raise ValueError(f"{where}:{n}: unknown root channel {tok!r}") from None
+                for k, tok in enumerate(root_order):
+                    if tok.upper() not in _ROOT_CHANNELS:
+                        raise ValueError(f"{where}:{n}: unknown root channel {tok!r}")
+                    if tok.upper() in (t.upper() for t in root_order[:k]):
+                        raise ValueError(f"{where}:{n}: root channel {tok!r} repeated")
             elif key == "axis":
                 if len(parts) != 2:
                     raise ValueError(f"{where}:{n}: root axis needs one order token")
@@ -153,12 +164,12 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
                     raise ValueError(f"{where}:{n}: axis needs three angles and an order")
                 bone.axis_order = _axis_order(where, n, parts[4])
             elif key == "dof":
-                for tok in parts[1:]:
+                for k, tok in enumerate(parts[1:]):
                     try:
                         channel_kind(tok)
                     except ValueError:
                         raise ValueError(f"{where}:{n}: unknown dof {tok!r}") from None
-                    if tok in bone.dof:
+                    if tok.lower() in (t.lower() for t in parts[1 : k + 1]):
                         raise ValueError(f"{where}:{n}: dof {tok!r} repeated")
                 bone.dof = parts[1:]
             elif key in ("limits", "id", "bodymass", "cofmass") or key.startswith("("):
@@ -188,9 +199,9 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
                     if child not in bones:
                         raise ValueError(f"{where}:{n}: unknown bone {child!r} in hierarchy")
     if bone is not None:
-        raise ValueError(f"{where}:{len(lines)}: bone {bone.name!r} lacks 'end'")
+        raise ValueError(f"{where}:{last}: bone {bone.name!r} lacks 'end'")
     if not root_order:
-        raise ValueError(f"{where}:{len(lines)}: no ':root' section with an 'order' line")
+        raise ValueError(f"{where}:{last}: no ':root' section with an 'order' line")
 
     scale = np.pi / 180.0 if angle_unit == "deg" else 1.0
     joints = [
@@ -205,18 +216,19 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
     # Iterative DFS; a bone's offset is its parent bone's direction * length.
     stack = [(c, 0) for c in reversed(children.get("root", []))]
     while stack:
-        name, parent = stack.pop()
+        name, parent_index = stack.pop()
         b = bones[name]
-        p = joints[parent]
-        offset = np.zeros(3) if parent == 0 else bones[p.name].direction * bones[p.name].length
+        p = joints[parent_index]
+        offset = np.zeros(3) if parent_index == 0 else _tip(bones[p.name])
         kids = children.get(name, [])
+        assert b.axis is not None  # checked at the bone's 'end'
         joints.append(
             Joint(
                 name=name,
-                parent=parent,
+                parent=parent_index,
                 offset=offset,
                 channels=list(b.dof),
-                end_sites=[] if kids else [b.direction * b.length],
+                end_sites=[] if kids else [_tip(b)],
                 axis=euler_to_matrix(b.axis * scale, b.axis_order, "extrinsic"),
             )
         )
@@ -224,11 +236,19 @@ def read_asf(path: str | os.PathLike) -> Skeleton:
         stack.extend((c, index) for c in reversed(kids))
     unreached = sorted(set(bones) - {j.name for j in joints})
     if unreached:
-        raise ValueError(f"{where}: bones not reachable from root: {', '.join(unreached)}")
+        raise ValueError(
+            f"{where}:{bones[unreached[0]].line}: bones not reachable from root: "
+            f"{', '.join(unreached)}"
+        )
     return Skeleton(joints, euler="extrinsic", position_channels="add", angle_unit=angle_unit)
 
 
-def read_amc(path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = 120.0) -> Motion:
+def read_amc(
+    path: str | os.PathLike[str],
+    skeleton: Skeleton,
+    frame_rate: float = 120.0,
+    max_bytes: int | None = None,
+) -> Motion:
     """Read an AMC motion for a skeleton from :func:`read_asf`.
 
     Parameters
@@ -237,6 +257,9 @@ def read_amc(path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = 12
     skeleton : Skeleton
     frame_rate : float
         AMC files do not store it; CMU and HDM05 record at 120 Hz.
+    max_bytes : int, optional
+        Size cap; default ``$MOCAPTENSOR_MAX_FILE_BYTES`` or 256 MiB. The file is streamed, so
+        memory follows its real size.
 
     Returns
     -------
@@ -248,29 +271,46 @@ def read_amc(path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = 12
     Raises
     ------
     ValueError
-        ``"<file>:<line>: ..."`` for unknown bones, wrong value counts, bad numbers, bones missing
-        from a frame, or data before the first frame number.
+        ``"<file>:<line>: ..."`` for unknown bones, wrong value counts, bad or non-finite
+        numbers, bones missing from a frame, data before the first frame number, or frame
+        numbers (ASCII digits) that do not count up by one from the first.
+    OSError
+        If the file cannot be opened.
     """
-    where = str(path)
-    lines = _lines(path)
+    if not (math.isfinite(frame_rate) and frame_rate > 0):
+        raise ValueError(f"frame_rate: expected a positive finite number, got {frame_rate!r}")
+    where = os.fspath(path)
     slices = {j.name: skeleton.channel_slice(i) for i, j in enumerate(skeleton.joints)}
     required = [j.name for j in skeleton.joints if j.channels]
     n_channels = skeleton.n_channels
-    rows: list[list[float]] = []
-    header_lines: list[int] = []
-    row: list[float] | None = None
-    seen: set[str] = set()
+    rows = RowBuffer(n_channels)
+    header_line = 0
+    number = 0
+    row: list[str] | None = None  # the value tokens of the frame being read, in channel order
+    seen: dict[str, int] = {}  # bone -> line in this frame
     angle_unit = skeleton.angle_unit
+    last = 1
 
     def close_frame() -> None:
-        if row is not None and len(seen) != len(required):
+        if row is None:
+            return
+        if len(seen) != len(required):
             missing = [b for b in required if b not in seen]
             raise ValueError(
-                f"{where}:{header_lines[-1]}: frame {len(rows) - 1} lacks {', '.join(missing)}"
+                f"{where}:{header_line}: frame {rows.n_rows} lacks {', '.join(missing)}"
             )
+        # One number parse and one array write a frame; the strict parse (for the message) in
+        # file order only when the fast one fails.
+        values = fast_numbers(row)
+        if values is None:
+            values = [0.0] * n_channels
+            for bone, line in sorted(seen.items(), key=lambda item: item[1]):
+                sl = slices[bone]
+                values[sl] = parse_numbers(row[sl], f"{where}:{line}", f"bone {bone!r}")
+        rows.new_row()[:] = values
 
-    nan = float("nan")
-    for n, raw in enumerate(lines, start=1):
+    for n, raw in read_lines(path, "latin-1", max_bytes):
+        last = n
         parts = raw.split()
         if not parts or parts[0].startswith("#"):
             continue
@@ -281,12 +321,16 @@ def read_amc(path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = 12
             elif head.upper() == ":RADIANS":
                 angle_unit = "rad"
             continue
-        if len(parts) == 1 and head.isdigit():
+        if len(parts) == 1 and INTEGER.fullmatch(head) and head[0] not in "+-":
             close_frame()
-            row = [nan] * n_channels
-            rows.append(row)
-            header_lines.append(n)
-            seen = set()
+            if row is not None and int(head) != number + 1:
+                raise ValueError(
+                    f"{where}:{n}: frame number {head} follows {number} (expected {number + 1})"
+                )
+            number = int(head)
+            row = [""] * n_channels
+            header_line = n
+            seen = {}
             continue
         if row is None:
             raise ValueError(f"{where}:{n}: {head!r} before the first frame number")
@@ -295,30 +339,26 @@ def read_amc(path: str | os.PathLike, skeleton: Skeleton, frame_rate: float = 12
             raise ValueError(f"{where}:{n}: unknown bone {head!r}")
         if head in seen:
             raise ValueError(f"{where}:{n}: bone {head!r} appears twice in one frame")
-        seen.add(head)
+        seen[head] = n
         if len(parts) - 1 != sl.stop - sl.start:
             raise ValueError(
                 f"{where}:{n}: bone {head!r} expects {sl.stop - sl.start} values, "
                 f"got {len(parts) - 1}"
             )
-        try:
-            row[sl] = [float(p) for p in parts[1:]]
-        except ValueError:
-            raise ValueError(f"{where}:{n}: invalid number in {raw.strip()!r}") from None
+        row[sl] = parts[1:]
     close_frame()
-    if not rows:
-        raise ValueError(f"{where}:{len(lines)}: no frames")
-    frames = np.array(rows, dtype=np.float64).reshape(len(rows), n_channels)
-    if not np.all(np.isfinite(frames)):
-        bad = int(np.nonzero(~np.isfinite(frames).all(axis=1))[0][0])
-        raise ValueError(f"{where}:{header_lines[bad]}: frame {bad} holds a non-finite value")
+    if rows.n_rows == 0:
+        raise ValueError(f"{where}:{last}: no frames")
     if angle_unit != skeleton.angle_unit:
         skeleton = Skeleton(skeleton.joints, skeleton.euler, skeleton.position_channels, angle_unit)
-    return Motion(skeleton.channel_names, frames, frame_rate, skeleton, where)
+    return Motion(skeleton.channel_names, rows.array(), frame_rate, skeleton, where)
 
 
 def read_asf_amc(
-    asf_path: str | os.PathLike, amc_path: str | os.PathLike, frame_rate: float = 120.0
+    asf_path: str | os.PathLike[str],
+    amc_path: str | os.PathLike[str],
+    frame_rate: float = 120.0,
+    max_bytes: int | None = None,
 ) -> Motion:
     """Read an ASF skeleton and an AMC motion of it.
 
@@ -327,6 +367,8 @@ def read_asf_amc(
     asf_path, amc_path : str or path-like
     frame_rate : float
         Frames per second (not stored in AMC files); 120 for CMU and HDM05.
+    max_bytes : int, optional
+        Size cap of each file; see :func:`read_amc`.
 
     Returns
     -------
@@ -334,4 +376,4 @@ def read_asf_amc(
         See :func:`read_asf` and :func:`read_amc`. Channels are named ``root.TX`` ...
         ``root.RZ`` and ``<bone>.<dof>`` (``lfemur.rx``).
     """
-    return read_amc(amc_path, read_asf(asf_path), frame_rate)
+    return read_amc(amc_path, read_asf(asf_path, max_bytes), frame_rate, max_bytes)
