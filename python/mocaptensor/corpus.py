@@ -21,6 +21,7 @@ import numpy as np
 from .features import FeatureSpec, feature_matrix, feature_names
 from .mocap.asfamc import read_amc, read_asf
 from .mocap.bvh import read_bvh
+from .mocap.c3d import _check_same_markers, read_c3d
 from .mocap.motion import Motion
 
 __all__ = [
@@ -143,7 +144,7 @@ def read_motion(
     asf: str | os.PathLike | None = None,
     frame_rate: float = 120.0,
 ) -> Motion:
-    """Read a ``.bvh`` file, or an ``.amc`` file (any case) with its ASF skeleton.
+    """Read a ``.bvh`` or ``.c3d`` file, or an ``.amc`` file (any case) with its ASF skeleton.
 
     Parameters
     ----------
@@ -160,11 +161,15 @@ def read_motion(
     return _read_motion(path, asf, frame_rate, {})
 
 
-def _read_motion(path, asf, frame_rate: float, skeletons: dict) -> Motion:
+def _read_motion(
+    path: str | os.PathLike, asf: str | os.PathLike | None, frame_rate: float, skeletons: dict
+) -> Motion:
     """:func:`read_motion` with a cache of parsed ASF skeletons (keyed by resolved path)."""
     suffix = Path(path).suffix.lower()
     if suffix == ".bvh":
         return read_bvh(path)
+    if suffix == ".c3d":
+        return read_c3d(path)
     if suffix == ".amc":
         if asf is None:
             raise ValueError(f"{path}: an AMC file needs its ASF skeleton")
@@ -172,7 +177,7 @@ def _read_motion(path, asf, frame_rate: float, skeletons: dict) -> Motion:
         if key not in skeletons:
             skeletons[key] = read_asf(asf)
         return read_amc(path, skeletons[key], frame_rate)
-    raise ValueError(f"{path}: unknown motion file type {suffix!r} (expected .bvh or .amc)")
+    raise ValueError(f"{path}: unknown motion file type {suffix!r} (expected .bvh, .amc or .c3d)")
 
 
 def _pattern_regex(pattern: str) -> re.Pattern:
@@ -257,7 +262,7 @@ def load_corpus(
     asf: str | None = None,
     frame_rate: float = 120.0,
 ) -> Corpus:
-    """Build a corpus from a folder of BVH or ASF/AMC files.
+    """Build a corpus from a folder of BVH, ASF/AMC or C3D files.
 
     Parameters
     ----------
@@ -296,7 +301,8 @@ def load_corpus(
     ------
     ValueError
         No matching file, a (subject, action) cell with no take (named), takes with different
-        channels, or a malformed file (file and line).
+        channels, C3D takes with different markers (the two files and the first differing
+        marker), or a malformed file (file and line).
     """
     folder = Path(folder)
     if (pattern is None) == (index_csv is None):
@@ -307,6 +313,7 @@ def load_corpus(
     if pattern is not None:
         entries = _entries_from_pattern(folder, pattern, asf)
     else:
+        assert index_csv is not None  # exactly one of the two (checked above)
         entries = _entries_from_csv(folder, index_csv)
     subject_list = _order(subjects, [e["subject"] for e in entries], "subjects")
     action_list = _order(actions, [e["action"] for e in entries], "actions")
@@ -333,8 +340,12 @@ def load_corpus(
     vectors = []
     names: list[str] | None = None
     reference = None
+    markers: tuple[str, list[str]] | None = None  # the first C3D take's path and marker labels
     for e in entries:
         motion = _read_motion(e["path"], e.get("asf"), frame_rate, skeletons)
+        if Path(e["path"]).suffix.lower() == ".c3d":
+            markers = markers or (str(e["path"]), motion.skeleton.joint_names)
+            _check_same_markers(str(e["path"]), motion.skeleton.joint_names, *markers)
         if spec.phase == "xcorr" and reference is None:
             reference = feature_matrix(motion, dataclasses.replace(spec, phase=None))
         these = feature_names(motion, spec)
@@ -354,6 +365,7 @@ def load_corpus(
         ks = ks if take == "mean" else ks[:1]
         tensor[i, j] = take_vectors[ks].mean(axis=0)
         cell_takes[i][j] = [str(entries[k]["path"]) for k in ks]
+    assert names is not None  # entries is not empty
     return Corpus(
         tensor=np.ascontiguousarray(tensor),
         subjects=subject_list,

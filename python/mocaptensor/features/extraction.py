@@ -104,14 +104,28 @@ def _angle_data(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
 
 
 def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
-    """(F, D) joint positions relative to the heading joint, heading removed, over body size."""
+    """(F, D) joint positions relative to the heading joint, heading removed, over body size.
+
+    A skeleton without bones (every joint a root: the markers of a C3D file) is a point cloud: it
+    has no orientation to take a heading from (``heading=None`` is required) and its size is the
+    first frame's sum of the points' distances from their centroid."""
     sk = motion.skeleton
     pos = motion.positions()
     first = pos[0]
-    size = sum(float(np.linalg.norm(first[i] - first[j.parent]))
-               for i, j in enumerate(sk.joints) if j.parent >= 0)  # fmt: skip
-    if not size > 0:
-        raise ValueError("positions: the skeleton's bones have zero total length")
+    if any(j.parent >= 0 for j in sk.joints):
+        size = sum(float(np.linalg.norm(first[i] - first[j.parent]))
+                   for i, j in enumerate(sk.joints) if j.parent >= 0)  # fmt: skip
+        if not size > 0:
+            raise ValueError("positions: the skeleton's bones have zero total length")
+    else:
+        if spec.heading is not None:
+            raise ValueError(
+                f"positions: a motion of unconnected points (markers) has no orientation to take "
+                f"a heading from; use FeatureSpec(heading=None), not heading={spec.heading!r}"
+            )
+        size = float(np.linalg.norm(first - first.mean(axis=0), axis=1).sum())
+        if not size > 0:
+            raise ValueError("positions: the points all coincide in the first frame")
     theta = _removed_heading(motion, spec)
     turn = rotation_about(_UP[spec.up_axis], -theta)  # (F, 3, 3)
     rel = pos - pos[:, heading_joint(motion, spec)][:, None, :]
