@@ -266,7 +266,7 @@ def _named(X, S, L):
 def test_recognizer_fit_predict_score(method):
     rng = np.random.default_rng(47)
     X, S, L = _named(*_takes(rng, noise=0.05))
-    model = mct.MotionRecognizer(method=method).fit(X, S, L)
+    model = mct.MotionRecognizer(method=method).fit(X, L, subjects=S)
     assert list(model.classes_) == ["a0", "a1", "a2"]
     pred = model.predict(X)
     assert pred.shape == (len(X),)
@@ -299,16 +299,16 @@ def test_recognizer_matches_the_c_tensor_models():
     rng = np.random.default_rng(48)
     X, S, L = _named(*_takes(rng))
     model = mct.MotionRecognizer(method="multilinear", ranks=(2, None, None), ridge=0.01)
-    model.fit(X, S, L)
+    model.fit(X, L, subjects=S)
     res, sig, best = refm.multilinear_recognize(model.database_, X, (2, None, None), 1e-10, 0.01)
     _close(model.decision_scores(X), res, scale=np.max(np.sum(X**2, axis=1)))
     _close(model.signatures(X), sig)
     np.testing.assert_array_equal(model.predict(X), model.classes_[best[:, 1]])
     assert model.ranks_ == (2, 3, 12)  # r3: the numerical rank M N
-    proj = mct.MotionRecognizer(method="multilinear-projection").fit(X, S, L)
+    proj = mct.MotionRecognizer(method="multilinear-projection").fit(X, L, subjects=S)
     sim = refm.multilinear_project(proj.database_, X)[0]
     _close(proj.decision_scores(X), 1 - sim)
-    pca = mct.MotionRecognizer(method="pca", pca_rank=3).fit(X, S, L)
+    pca = mct.MotionRecognizer(method="pca", pca_rank=3).fit(X, L, subjects=S)
     assert pca.ranks_ == (3,)
     with pytest.raises(ValueError, match="signatures: needs method='multilinear'"):
         pca.signatures(X)
@@ -317,20 +317,20 @@ def test_recognizer_matches_the_c_tensor_models():
 def test_recognizer_bad_parameters():
     X, S, L = _named(*_takes(np.random.default_rng(49)))
     with pytest.raises(ValueError, match="method: expected one of"):
-        mct.MotionRecognizer(method="svm").fit(X, S, L)
+        mct.MotionRecognizer(method="svm").fit(X, L, subjects=S)
     with pytest.raises(ValueError, match="ranks: expected None or 3"):
-        mct.MotionRecognizer(method="multilinear", ranks=(1, 2)).fit(X, S, L)
+        mct.MotionRecognizer(method="multilinear", ranks=(1, 2)).fit(X, L, subjects=S)
     with pytest.raises(ValueError, match="ridge"):
-        mct.MotionRecognizer(method="multilinear", ridge=-1).fit(X, S, L)
+        mct.MotionRecognizer(method="multilinear", ridge=-1).fit(X, L, subjects=S)
     with pytest.raises(ValueError, match="pca_energy"):
-        mct.MotionRecognizer(method="pca", pca_energy=2).fit(X, S, L)
+        mct.MotionRecognizer(method="pca", pca_energy=2).fit(X, L, subjects=S)
     # the sample methods need no complete (subject, action) table; the tensor ones do
     keep = np.arange(len(X)) != 0
     Xs, Ss, Ls = X[keep], [s for s, k in zip(S, keep) if k], [c for c, k in zip(L, keep) if k]
     Ss[0:2] = ["lone", "lone"]  # a subject with two actions only
-    mct.MotionRecognizer(method="nearest").fit(Xs, Ss, Ls)
+    mct.MotionRecognizer(method="nearest").fit(Xs, Ls, subjects=Ss)
     with pytest.raises(ValueError, match="no take of subject"):
-        mct.MotionRecognizer(method="multilinear").fit(Xs, Ss, Ls)
+        mct.MotionRecognizer(method="multilinear").fit(Xs, Ls, subjects=Ss)
 
 
 # ----------------------------------------------------------------------------------- the CLI

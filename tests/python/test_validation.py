@@ -36,7 +36,7 @@ def test_loso_one_take_per_cell_matches_reference_tensor_loso(criterion):
     order = rng.permutation(len(S))  # input order must not matter
     X, S, L = X[order], [S[k] for k in order], [L[k] for k in order]
     res = mct.leave_one_subject_out(X, S, L, criterion=criterion, every_take=True)
-    D = mct.MotionRecognizer().fit(X, S, L).database_
+    D = mct.MotionRecognizer().fit(X, L, subjects=S).database_
     racc, rconf, rpred = ref.leave_one_subject_out(D, criterion=criterion)
     assert res.accuracy == racc
     np.testing.assert_array_equal(res.confusion, rconf)
@@ -86,12 +86,12 @@ def test_normalizer_is_fitted_on_the_training_motions_only():
     S = np.repeat(np.arange(M), N)
     L = np.tile(np.arange(N), M)
     norm = _Scale()
-    model = mct.MotionRecognizer(method="nearest", normalizer=norm).fit(X, S, L)
+    model = mct.MotionRecognizer(method="nearest", normalizer=norm).fit(X, L, subjects=S)
     assert not hasattr(norm, "mean_")  # the given object is a template, left unfitted
     np.testing.assert_allclose(model.normalizer_.mean_, X.mean(axis=0))
     # predictions equal those of a model fitted on the transformed motions by hand
     Z = model.normalizer_.transform(X)
-    plain = mct.MotionRecognizer(method="nearest").fit(Z, S, L)
+    plain = mct.MotionRecognizer(method="nearest").fit(Z, L, subjects=S)
     q = X[:5] + 0.01
     np.testing.assert_array_equal(model.predict(q), plain.predict(model.normalizer_.transform(q)))
     # in leave-one-subject-out, each fold's normalizer sees the other subjects only

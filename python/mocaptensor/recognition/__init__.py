@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):  # PEP 562: import the home module on first use
+def __getattr__(name: str) -> object:  # PEP 562: import the home module on first use
     home = _HOMES.get(name)
     if home is None:
         raise AttributeError(f"module 'mocaptensor.recognition' has no attribute {name!r}")
@@ -52,5 +52,5 @@ def __getattr__(name: str):  # PEP 562: import the home module on first use
     return value
 
 
-def __dir__():
+def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_HOMES))

@@ -11,10 +11,15 @@ Options are mapped to the C enums by :mod:`mocaptensor.options`; the C library c
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from .._core import Multilinear, Nearest, Recognizer
 from ..options import CRITERIA, METHODS, PATHS, choose, ranks3
+
+if TYPE_CHECKING:
+    from .estimator import MotionRecognizer
 
 __all__ = ["ADAPTERS", "Adapter"]
 
@@ -29,23 +34,25 @@ class Adapter:
     #: True when :meth:`run` names a subject for every query
     names_subject = True
 
-    def build(self, est):
+    def build(self, est: MotionRecognizer) -> Any:
         """The compiled model of fitted estimator `est`."""
         raise NotImplementedError
 
-    def ranks(self, model) -> tuple:
+    def ranks(self, model: Any) -> tuple[int, ...]:
         """``ranks_`` of the fitted estimator."""
         return tuple(model.ranks)
 
-    def run(self, model, est, q: np.ndarray):
+    def run(
+        self, model: Any, est: MotionRecognizer, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(raw scores, best (Q, 2) int64) of the queries q (Q, T)."""
         raise NotImplementedError
 
-    def action_scores(self, scores: np.ndarray, est) -> np.ndarray:
+    def action_scores(self, scores: np.ndarray, est: MotionRecognizer) -> np.ndarray:
         """(Q, N): one score per action, smallest best (default: the scores already are)."""
         return scores
 
-    def signatures(self, model, q: np.ndarray) -> np.ndarray:
+    def signatures(self, model: Any, q: np.ndarray) -> np.ndarray:
         """(Q, N, r1) person signatures per action; only the multilinear model has them."""
         raise ValueError(f"signatures: needs method='multilinear', not {self.name!r}")
 
@@ -53,7 +60,7 @@ class Adapter:
 class _Paper(Adapter):
     name = "paper"
 
-    def build(self, est):
+    def build(self, est: MotionRecognizer) -> Any:
         return Recognizer(
             est.database_,
             choose(CRITERIA, est.criterion, "criterion"),
@@ -62,14 +69,16 @@ class _Paper(Adapter):
             float(est.rank_tol),
         )
 
-    def run(self, model, est, q):
+    def run(
+        self, model: Any, est: MotionRecognizer, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         return model.recognize(q)
 
-    def action_scores(self, scores, est):
+    def action_scores(self, scores: np.ndarray, est: MotionRecognizer) -> np.ndarray:
         return scores.min(axis=1)  # the best subject's cell of each action
 
 
-def _multilinear(est):
+def _multilinear(est: MotionRecognizer) -> Any:
     return Multilinear(
         est.database_, ranks3(est.ranks), float(est.rank_tol), float(est.ridge)
     )
@@ -78,24 +87,28 @@ def _multilinear(est):
 class _Multilinear(Adapter):
     name = "multilinear"
 
-    def build(self, est):
+    def build(self, est: MotionRecognizer) -> Any:
         return _multilinear(est)
 
-    def run(self, model, est, q):
+    def run(
+        self, model: Any, est: MotionRecognizer, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         residuals, _, best = model.recognize(q)
         return residuals, best
 
-    def signatures(self, model, q):
+    def signatures(self, model: Any, q: np.ndarray) -> np.ndarray:
         return model.recognize(q)[1]
 
 
 class _Projection(Adapter):
     name = "multilinear-projection"
 
-    def build(self, est):
+    def build(self, est: MotionRecognizer) -> Any:
         return _multilinear(est)
 
-    def run(self, model, est, q):
+    def run(
+        self, model: Any, est: MotionRecognizer, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         action_sim, _, _, _, best = model.project(q)
         return 1.0 - action_sim, best
 
@@ -109,7 +122,7 @@ class _Samples(Adapter):
         self.name = name
         self.names_subject = names_subject
 
-    def build(self, est):
+    def build(self, est: MotionRecognizer) -> Any:
         return Nearest(
             est.samples_,
             est.sample_classes_,
@@ -118,18 +131,20 @@ class _Samples(Adapter):
             float(est.pca_energy),
         )
 
-    def ranks(self, model) -> tuple:
+    def ranks(self, model: Any) -> tuple[int, ...]:
         return (model.length,) if self.name == "pca" else ()
 
-    def run(self, model, est, q):
+    def run(
+        self, model: Any, est: MotionRecognizer, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         dist, near, label = model.classify(q)
-        if self.names_subject:
+        if self.names_subject and "sample_subjects_" in est.__dict__:  # fitted with subjects
             subj = est.sample_subjects_[near]
         else:
             subj = np.full(len(near), -1, dtype=np.int64)
         return dist, np.stack([subj, label], axis=1)
 
-    def action_scores(self, scores, est):
+    def action_scores(self, scores: np.ndarray, est: MotionRecognizer) -> np.ndarray:
         if not self.names_subject:  # the class means: one prototype per class already
             return scores
         out = np.full((scores.shape[0], len(est.classes_)), np.inf)
@@ -141,7 +156,7 @@ class _Samples(Adapter):
 
 
 #: method name -> its adapter, in the order of mocaptensor.options.METHODS
-ADAPTERS = {
+ADAPTERS: dict[str, Adapter] = {
     a.name: a
     for a in (
         _Paper(),

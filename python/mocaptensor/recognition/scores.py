@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._core import Recognizer
 from ..device import Context
@@ -13,8 +14,8 @@ __all__ = ["recognition_scores"]
 
 
 def recognition_scores(
-    D,
-    queries,
+    D: ArrayLike,
+    queries: ArrayLike,
     criterion: str = "relative",
     path: str = "fast",
     floor: float = 1e-12,

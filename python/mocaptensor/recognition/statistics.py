@@ -6,7 +6,13 @@ results loaded from anywhere.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    from .validation import LOSOResult
 
 __all__ = ["accuracy_interval", "per_class_recall", "wilson_interval"]
 
@@ -40,7 +46,7 @@ def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, mid - half), min(1.0, mid + half)
 
 
-def accuracy_interval(result, z: float = 1.96) -> tuple[float, float]:
+def accuracy_interval(result: LOSOResult, z: float = 1.96) -> tuple[float, float]:
     """Wilson interval of a :class:`~mocaptensor.recognition.LOSOResult`'s accuracy.
 
     The number of queries is ``len(result.predictions)``.
@@ -49,7 +55,7 @@ def accuracy_interval(result, z: float = 1.96) -> tuple[float, float]:
     return wilson_interval(round(result.accuracy * n), n, z)
 
 
-def per_class_recall(confusion) -> np.ndarray:
+def per_class_recall(confusion: ArrayLike) -> np.ndarray:
     """Recall of each true class: ``confusion[j, j] / sum_k confusion[j, k]`` (0 for an empty row).
 
     Parameters

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .._core import leave_one_subject_out as _c_leave_one_subject_out
 from ..device import Context
@@ -60,11 +61,11 @@ class LOSOResult:
     accuracy: float
     confusion: np.ndarray
     classes: np.ndarray
-    predictions: list = field(default_factory=list)
+    predictions: list[Prediction] = field(default_factory=list)
 
 
 def leave_one_subject_out(
-    motions,
+    motions: ArrayLike,
     subjects: Sequence[Hashable],
     labels: Sequence[Hashable],
     criterion: str = "relative",
@@ -75,11 +76,11 @@ def leave_one_subject_out(
     floor: float = 1e-12,
     rank_tol: float = 1e-10,
     method: str = "paper",
-    ranks=None,
+    ranks: Sequence[int | None] | None = None,
     ridge: float = 1e-6,
     pca_rank: int | None = None,
     pca_energy: float = 0.99,
-    normalizer=None,
+    normalizer: Any = None,
 ) -> LOSOResult:
     """Leave-one-subject-out validation of action recognition.
 
@@ -97,7 +98,8 @@ def leave_one_subject_out(
         Who performed each take, and which action.
     criterion, path, floor, rank_tol, takes, method, ranks, ridge, pca_rank, pca_energy, normalizer
         As in :class:`MotionRecognizer`; a normalizer is fitted on each fold's training
-        subjects only.
+        subjects only (a scikit-learn scaler such as ``StandardScaler()`` works: it is
+        deep-copied, ``fit(X)`` and ``transform(X)`` per fold).
     every_take : bool, optional
         Query with every take of ``p`` (default), or with one vector per
         (p, action) cell: the mean of its takes (``takes="mean"``) or its first
@@ -153,7 +155,7 @@ def leave_one_subject_out(
         train = np.flatnonzero(~held)
         test = np.flatnonzero(held)
         model = MotionRecognizer(**params)
-        model.fit(X[train], [subjects[k] for k in train], [labels[k] for k in train])
+        model.fit(X[train], [labels[k] for k in train], subjects=[subjects[k] for k in train])
         if every_take:
             queries = X[test]
             truth = [labels[k] for k in test]
@@ -195,7 +197,7 @@ class LOSOTensorResult(NamedTuple):
 
 
 def leave_one_subject_out_tensor(
-    D,
+    D: ArrayLike,
     criterion: str = "relative",
     path: str = "fast",
     floor: float = 1e-12,
