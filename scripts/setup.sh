@@ -23,11 +23,11 @@ if [ "$PYTHON" = "$PWD/build/venv/bin/python" ] && [ ! -x "$PYTHON" ]; then
   echo "setup: creating build/venv (pip must not install into the system's python3)"
   python3 -m venv build/venv
 fi
-PIP_PACKAGES="numpy pybind11 scikit-build-core tqdm matplotlib"
-MODULES="numpy, pybind11, scikit_build_core, tqdm, matplotlib"
+PIP_PACKAGES="numpy scikit-learn pybind11 scikit-build-core tqdm matplotlib"
+MODULES="numpy, sklearn, pybind11, scikit_build_core, tqdm, matplotlib"
 if [ "${1:-}" = "--test" ]; then
-  PIP_PACKAGES="$PIP_PACKAGES pytest tensorly pyopencl mako"
-  MODULES="$MODULES, pytest, tensorly, pyopencl, mako"
+  PIP_PACKAGES="$PIP_PACKAGES pytest tensorly pyopencl mako c3d sphinx numpydoc myst-parser mypy"
+  MODULES="$MODULES, pytest, tensorly, pyopencl, mako, c3d, sphinx, numpydoc, myst_parser, mypy"
 fi
 if ! "$PYTHON" -c "import $MODULES" 2>/dev/null; then
   echo "setup: installing Python packages into $("$PYTHON" -c 'import sys; print(sys.prefix)')"

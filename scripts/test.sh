@@ -7,7 +7,8 @@ cmake -S . -B build/c -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build/c -j"$(nproc)" >/dev/null
 (cd build/c && ctest --output-on-failure)
 if [ -d tests/python ] && [ -f pyproject.toml ]; then
-  "$PYTHON" -m pip install --quiet --disable-pip-version-check --no-build-isolation .
+  "$PYTHON" -m pip install --quiet --disable-pip-version-check --no-build-isolation \
+    -Cbuild-dir=build/py .
   # run from the tests folder so the installed package, not python/, is imported
   rc=0
   (cd tests/python && "$PYTHON" -m pytest -q -p no:cacheprovider .) || rc=$?

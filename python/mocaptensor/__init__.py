@@ -66,6 +66,7 @@ from .mocap import (
     read_asf,
     read_asf_amc,
     read_bvh,
+    read_c3d,
     rotation_about,
     synthesize_gait_corpus,
     write_bvh,
@@ -101,6 +102,7 @@ _CORE_NAMES = [
     "unfolding_gram",
 ]
 
+_CORE_IMPORT_ERROR: ImportError | None
 try:
     from . import _core
 except ImportError as _exc:  # not built: keep the pure-Python modules usable
@@ -109,15 +111,7 @@ except ImportError as _exc:  # not built: keep the pure-Python modules usable
 else:
     _CORE_IMPORT_ERROR = None
     from .device import Context, device_info, list_devices
-    from .recognition.estimator import METHODS, MotionRecognizer, Recognition
     from .recognition.scores import recognition_scores
-    from .recognition.validation import (
-        LOSOResult,
-        LOSOTensorResult,
-        Prediction,
-        leave_one_subject_out,
-        leave_one_subject_out_tensor,
-    )
     from .tensor import (
         HOSVDResult,
         fibre_gram,
@@ -179,6 +173,7 @@ __all__ = [
     "read_asf",
     "read_asf_amc",
     "read_bvh",
+    "read_c3d",
     "read_motion",
     "recognition_scores",
     "render_side_by_side",
@@ -192,7 +187,26 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
+# The estimator and its validation load scikit-learn (about 1-2 s): imported on first use, so
+# that `import mocaptensor` and every command line start stay fast.
+_RECOGNITION_NAMES = {
+    "METHODS": "estimator",
+    "MotionRecognizer": "estimator",
+    "Recognition": "estimator",
+    "LOSOResult": "validation",
+    "LOSOTensorResult": "validation",
+    "Prediction": "validation",
+    "leave_one_subject_out": "validation",
+    "leave_one_subject_out_tensor": "validation",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _RECOGNITION_NAMES and _CORE_IMPORT_ERROR is None:
+        home = importlib.import_module(f".recognition.{_RECOGNITION_NAMES[name]}", __name__)
+        value = getattr(home, name)
+        globals()[name] = value
+        return value
     if name == "reference":  # moved to mocaptensor.testing.reference; not imported eagerly
         return importlib.import_module(".testing.reference", __name__)
     if name in _CORE_NAMES and _CORE_IMPORT_ERROR is not None:

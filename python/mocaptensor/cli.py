@@ -1,27 +1,52 @@
 """The ``mocaptensor`` command line: ``demo``, ``evaluate``, ``recognize``, ``synthesize`` and
-``info``."""
+``info``.
+
+Exit status: 0 success; 1 bad input (a file, folder or argument, named in a one-line message on
+stderr) or a device failure; 2 a usage error (argparse). With ``--json``, ``evaluate`` and
+``recognize`` write one JSON document on stdout and their text report on stderr.
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import csv
+import dataclasses
 import importlib.util
+import json
 import os
 import shlex
 import sys
 import tempfile
 import time
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .recognition.statistics import accuracy_interval, per_class_recall, wilson_interval
 
+if TYPE_CHECKING:
+    from .corpus import Corpus
+    from .features import FeatureNormalizer, FeatureSpec
+    from .recognition.validation import LOSOResult
+
 CORPORA = ("demo", "hdm05", "bandai")
 # mocaptensor.recognition.METHODS, spelled out so that the CLI imports without the extension
 METHODS = ("paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca")
 
+DESCRIPTION = """Recognize human actions in motion capture by tensor decomposition (HOSVD):
+synthesize a demo corpus, evaluate a corpus by leaving one subject out, recognize motion files,
+synthesize a person's other actions, list the OpenCL devices."""
+EPILOG = """exit status:
+  0  success
+  1  bad input (a file, folder or argument, named in a one-line message on stderr)
+     or a device failure (one line on stderr)
+  2  usage error (an unknown or missing option or argument)"""
 
-def _spec(args):
+
+def _spec(args: argparse.Namespace) -> FeatureSpec:
     """The FeatureSpec of the command line: the --features preset's, changed by the options
     given."""
     from .features import preset
@@ -41,7 +66,7 @@ _OPT = {"n_frames": "frames", "representation": "representation", "summary": "su
         "phase": "phase"}  # fmt: skip
 
 
-def _normalizer(args, corpus):
+def _normalizer(args: argparse.Namespace, corpus: Corpus) -> FeatureNormalizer | None:
     """A per-channel z-score fitted inside each training set (--normalize, or the preset's),
     or None."""
     from .features import FEATURE_PRESETS, FeatureNormalizer
@@ -52,7 +77,7 @@ def _normalizer(args, corpus):
     return FeatureNormalizer(corpus.spec) if normalize else None
 
 
-def _load(name: str, args, workdir: Path):
+def _load(name: str, args: argparse.Namespace, workdir: Path) -> tuple[Corpus, Path | None]:
     """A named corpus ("demo", "hdm05", "bandai") or a folder with --pattern / --index."""
     from .corpus import load_bandai, load_corpus, load_hdm05
     from .mocap.gait_corpus import write_corpus
@@ -78,7 +103,7 @@ def _load(name: str, args, workdir: Path):
     return corpus, folder
 
 
-def _confusion_text(confusion: np.ndarray, labels) -> str:
+def _confusion_text(confusion: np.ndarray, labels: Sequence[Any]) -> str:
     width = max(6, max(len(str(lab)) for lab in labels) + 1)
     head = " " * width + "".join(f"{str(lab)[:width - 1]:>{width}}" for lab in labels)
     rows = [head]
@@ -87,7 +112,140 @@ def _confusion_text(confusion: np.ndarray, labels) -> str:
     return "\n".join(rows)
 
 
-def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_name="confusion.png"):
+# ------------------------------------------------------------------------ output paths
+def _check_output(path: str, option: str, folder: bool) -> None:
+    """Raise ValueError unless ``path`` can be written: a folder (``folder``) or a file that
+    exists and is writable, or whose nearest existing ancestor is a writable folder."""
+    target = Path(path)
+    what = "folder" if folder else "file"
+    if target.exists():
+        if folder != target.is_dir():
+            kind = "a folder" if target.is_dir() else "a file"
+            raise ValueError(f"{option} {path}: is {kind}, expected a {what}")
+        if not os.access(target, os.W_OK):
+            raise ValueError(f"{option} {path}: not writable")
+        return
+    above = target.absolute().parent
+    while not above.exists():
+        above = above.parent
+    if not above.is_dir():
+        raise ValueError(f"{option} {path}: {above} is a file, not a folder")
+    if not os.access(above, os.W_OK | os.X_OK):
+        raise ValueError(f"{option} {path}: folder {above} is not writable")
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Every output path of the command line, checked before the work starts."""
+    if getattr(args, "out", None) is not None:
+        _check_output(args.out, "--out", folder=True)
+    for option in ("predictions", "markdown"):
+        if getattr(args, option, None) is not None:
+            _check_output(getattr(args, option), f"--{option}", folder=False)
+
+
+# ------------------------------------------------------------------------- JSON and CSV
+def _plain(value: Any) -> Any:
+    """A label, subject or NumPy scalar as a JSON value."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    return str(value)
+
+
+def _settings(args: argparse.Namespace, corpus: Corpus, method: str) -> dict[str, Any]:
+    """The exact settings of a run: enough to repeat it."""
+    spec = {k: list(v) if isinstance(v, tuple) else v
+            for k, v in dataclasses.asdict(corpus.spec).items()}  # fmt: skip
+    settings: dict[str, Any] = {
+        "corpus": args.corpus if hasattr(args, "corpus") else "demo",
+        "method": method,
+        "criterion": args.criterion,
+        "path": args.path,
+        "features": {"preset": args.features, **spec},
+        "normalize": _normalizer(args, corpus) is not None,
+        "frames": corpus.spec.n_frames,
+        "command_line": ["mocaptensor", *args.argv],
+    }
+    if settings["corpus"] == "demo":
+        settings.update(people=args.people, seed=args.seed)
+    elif settings["corpus"] not in CORPORA:
+        settings.update(pattern=args.pattern, index=args.index)
+    return settings
+
+
+def _result_document(
+    res: LOSOResult, corpus: Corpus, args: argparse.Namespace, method: str, seconds: float
+) -> dict[str, Any]:
+    """One evaluation as a JSON object (``evaluate --json``)."""
+    n = len(res.predictions)
+    correct = round(res.accuracy * n)
+    lo, hi = wilson_interval(correct, n)
+    confusion = np.asarray(res.confusion)
+    return {
+        "corpus": _settings(args, corpus, method)["corpus"],
+        "method": method,
+        "subjects": corpus.shape[0],
+        "actions": corpus.shape[1],
+        "feature_length": corpus.shape[2],
+        "accuracy": float(res.accuracy),
+        "correct": int(correct),
+        "queries": n,
+        "interval": {"low": lo, "high": hi, "confidence": 0.95, "method": "wilson"},
+        "chance": 1.0 / len(res.classes),
+        "labels": [_plain(c) for c in res.classes],
+        "confusion": confusion.astype(int).tolist(),
+        "recall": [float(r) for r in per_class_recall(confusion)],
+        "predictions": [
+            {
+                "subject": _plain(s),
+                "true": _plain(t),
+                "predicted": _plain(p),
+                "nearest_subject": _plain(ns),
+            }
+            for s, t, p, ns in res.predictions
+        ],
+        "seconds": seconds,
+        "settings": _settings(args, corpus, method),
+    }
+
+
+def _write_json(document: Any) -> None:
+    """The one document on stdout of a ``--json`` run."""
+    json.dump(document, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+@contextlib.contextmanager
+def _report_to_stderr(json_output: bool) -> Iterator[None]:
+    """With --json the text report goes to stderr, so that stdout holds only the document."""
+    if json_output:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    else:
+        yield
+
+
+def _write_csv(path: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+    """A CSV file with a header row; None is an empty field."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows([["" if v is None else v for v in row] for row in rows])
+
+
+PREDICTION_COLUMNS = ("method", "subject", "true", "predicted", "nearest_subject")
+
+
+def _evaluate(
+    corpus: Corpus,
+    args: argparse.Namespace,
+    out: Path,
+    title: str,
+    method: str = "paper",
+    png_name: str = "confusion.png",
+) -> LOSOResult:
     from . import leave_one_subject_out
     from .render import plot_confusion
 
@@ -129,11 +287,12 @@ def _evaluate(corpus, args, out: Path, title: str, method: str = "paper", png_na
     return res
 
 
-def cmd_demo(args) -> int:
+def cmd_demo(args: argparse.Namespace) -> int:
     from . import device_info
     from .corpus import read_motion
     from .render import render_side_by_side
 
+    _check_outputs(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     info = device_info()
@@ -158,37 +317,60 @@ def cmd_demo(args) -> int:
     return 0
 
 
-def cmd_evaluate(args) -> int:
-    with tempfile.TemporaryDirectory() as tmp:
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    _check_outputs(args)
+    with tempfile.TemporaryDirectory() as tmp, _report_to_stderr(args.json):
         corpus, _ = _load(args.corpus, args, Path(tmp))
-        if args.method != "all":
-            _evaluate(corpus, args, Path(args.out), args.corpus, args.method)
-            return 0
+        methods = METHODS if args.method == "all" else (args.method,)
         rows = []
-        for method in METHODS:
+        for method in methods:
+            png = "confusion.png" if args.method != "all" else f"confusion_{method}.png"
             t0 = time.perf_counter()
-            res = _evaluate(
-                corpus, args, Path(args.out), args.corpus, method, f"confusion_{method}.png"
-            )
+            res = _evaluate(corpus, args, Path(args.out), args.corpus, method, png)
             seconds = time.perf_counter() - t0
             rows.append((method, res, seconds))
-            print()
-        chance = 100 / corpus.shape[1]
-        print(f"{args.corpus}: leave-one-subject-out, chance {chance:.1f}%")
-        print(f"{'method':<24}{'accuracy':>10}{'95% CI':>14}{'queries':>9}{'seconds':>9}")
-        for method, res, sec in rows:
-            lo, hi = accuracy_interval(res)
-            print(
-                f"{method:<24}{100 * res.accuracy:>9.1f}%{100 * lo:>7.1f}-{100 * hi:<5.1f}"
-                f"{len(res.predictions):>9d}{sec:>9.2f}"
+            if args.method == "all":
+                print()
+        if args.predictions:
+            _write_csv(
+                args.predictions,
+                PREDICTION_COLUMNS,
+                [(m, *map(_plain, pred)) for m, res, _ in rows for pred in res.predictions],
             )
-        if args.markdown:
-            _write_markdown(Path(args.markdown), args, corpus, rows, chance)
-            print(f"wrote {args.markdown}")
+            print(f"wrote {args.predictions}")
+        if args.method == "all":
+            _summary(args, corpus, rows)
+    if args.json:
+        documents = [_result_document(res, corpus, args, m, sec) for m, res, sec in rows]
+        _write_json(documents if args.method == "all" else documents[0])
     return 0
 
 
-def _write_markdown(path: Path, args, corpus, rows, chance: float) -> None:
+def _summary(
+    args: argparse.Namespace, corpus: Corpus, rows: list[tuple[str, LOSOResult, float]]
+) -> None:
+    """The table of `evaluate --method all`, and its Markdown section with --markdown."""
+    chance = 100 / corpus.shape[1]
+    print(f"{args.corpus}: leave-one-subject-out, chance {chance:.1f}%")
+    print(f"{'method':<24}{'accuracy':>10}{'95% CI':>14}{'queries':>9}{'seconds':>9}")
+    for method, res, sec in rows:
+        lo, hi = accuracy_interval(res)
+        print(
+            f"{method:<24}{100 * res.accuracy:>9.1f}%{100 * lo:>7.1f}-{100 * hi:<5.1f}"
+            f"{len(res.predictions):>9d}{sec:>9.2f}"
+        )
+    if args.markdown:
+        _write_markdown(Path(args.markdown), args, corpus, rows, chance)
+        print(f"wrote {args.markdown}")
+
+
+def _write_markdown(
+    path: Path,
+    args: argparse.Namespace,
+    corpus: Corpus,
+    rows: list[tuple[str, LOSOResult, float]],
+    chance: float,
+) -> None:
     """The summary of `evaluate --method all` as a Markdown section (docs/results.md)."""
     classes = list(rows[0][1].classes)
     cmd = "mocaptensor " + " ".join(shlex.quote(a) for a in args.argv)
@@ -220,11 +402,31 @@ def _write_markdown(path: Path, args, corpus, rows, chance: float) -> None:
         fh.write("\n".join(lines) + "\n\n")
 
 
-def cmd_recognize(args) -> int:
+def cmd_recognize(args: argparse.Namespace) -> int:
+    with _report_to_stderr(args.json):
+        corpus, rows = _recognize(args)
+        if args.predictions:
+            _write_csv(args.predictions, ("file", "predicted", "nearest_subject"), rows)
+            print(f"wrote {args.predictions}")
+    if args.json:
+        _write_json({
+            "labels": [_plain(a) for a in corpus.actions],
+            "predictions": [
+                {"file": f, "predicted": p, "nearest_subject": s} for f, p, s in rows
+            ],
+            "settings": _settings(args, corpus, args.method),
+        })  # fmt: skip
+    return 0
+
+
+def _recognize(args: argparse.Namespace) -> tuple[Corpus, list[tuple[str, Any, Any]]]:
+    """Fit the recognizer on the corpus, recognize args.files: (corpus, [(file, action,
+    nearest subject)]), printing a line per file."""
     from . import MotionRecognizer
     from .corpus import read_motion
     from .features import features
 
+    _check_outputs(args)
     with tempfile.TemporaryDirectory() as tmp:
         corpus, _ = _load(args.corpus, args, Path(tmp))
     model = MotionRecognizer(
@@ -235,9 +437,10 @@ def cmd_recognize(args) -> int:
     )
     model.fit(
         corpus.take_vectors,
-        [corpus.subjects[s] for s in corpus.take_subjects],
         [corpus.actions[a] for a in corpus.take_actions],
+        subjects=[corpus.subjects[s] for s in corpus.take_subjects],
     )
+    rows: list[tuple[str, Any, Any]] = []
     for f in args.files:
         vec = features(read_motion(Path(f), asf=args.asf), corpus.spec)
         if vec.shape[0] != corpus.shape[2]:
@@ -247,16 +450,18 @@ def cmd_recognize(args) -> int:
             )
         r = model.recognize(vec)
         print(f"{f}: action {r.action} (nearest subject {r.subject})")
-    return 0
+        rows.append((str(f), _plain(r.action), _plain(r.subject)))
+    return corpus, rows
 
 
-def cmd_synthesize(args) -> int:
+def cmd_synthesize(args: argparse.Namespace) -> int:
     from .corpus import read_motion
     from .features import features
     from .mocap.bvh import write_bvh
     from .render import render_side_by_side
     from .synthesis import MultilinearMotionModel, synthesize_motions
 
+    _check_outputs(args)
     with tempfile.TemporaryDirectory() as tmp:
         corpus, _ = _load(args.corpus, args, Path(tmp))
     keep = [i for i, s in enumerate(corpus.subjects) if s not in set(args.exclude)]
@@ -290,7 +495,7 @@ def cmd_synthesize(args) -> int:
     return 0
 
 
-def cmd_info(args) -> int:
+def cmd_info(args: argparse.Namespace) -> int:
     from . import device_info, list_devices
 
     for d in list_devices():
@@ -304,13 +509,47 @@ def cmd_info(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="mocaptensor", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+def _version() -> str:
+    """``mocaptensor X.Y.Z``, and the C library's version when the extension imports."""
+    from . import __version__, _core
 
-    def common(sp):
-        sp.add_argument("--criterion", default="relative", choices=("relative", "frobenius"))
-        sp.add_argument("--path", default="fast", choices=("fast", "svd", "literal"))
+    if _core is None:
+        from . import _CORE_IMPORT_ERROR
+
+        return f"mocaptensor {__version__} (C library not available: {_CORE_IMPORT_ERROR})"
+    return f"mocaptensor {__version__} (C library {_core.__version__})"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of the command line: its verbs, options and help."""
+    fmt = argparse.RawDescriptionHelpFormatter  # keeps the epilog's table of exit codes
+    p = argparse.ArgumentParser(
+        prog="mocaptensor", description=DESCRIPTION, epilog=EPILOG, formatter_class=fmt
+    )
+    p.add_argument("--version", action="version", version=_version(),
+                   help="print the package's and the C library's versions and exit")  # fmt: skip
+    sub = p.add_subparsers(dest="command", required=True, metavar="VERB",
+                           help="what to do (mocaptensor VERB --help for its options)")  # fmt: skip
+
+    def verb(name: str, help: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".",
+                              epilog=EPILOG, formatter_class=fmt)  # fmt: skip
+
+    def common(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument(
+            "--criterion",
+            default="relative",
+            choices=("relative", "frobenius"),
+            help="the paper's core difference: relative to the core's norm, or absolute "
+            "(default: relative)",
+        )
+        sp.add_argument(
+            "--path",
+            default="fast",
+            choices=("fast", "svd", "literal"),
+            help="how the paper's recognizer computes the substituted cores: secular-equation "
+            "updates, an SVD per candidate, or a full HOSVD per candidate (default: fast)",
+        )
         sp.add_argument(
             "--frames", type=int, help="frames after resampling (default: FeatureSpec's)"
         )
@@ -335,7 +574,7 @@ def main(argv=None) -> int:
             choices=("paper", "recognition"),
             default="paper",
             help="feature preset: the paper's angle trajectories, or the setting chosen by "
-            "nested leave-one-out (docs/results.md); the options below override its fields",
+            "nested leave-one-out (docs/results.md); the options above override its fields",
         )
         sp.add_argument(
             "--normalize",
@@ -350,14 +589,33 @@ def main(argv=None) -> int:
         sp.add_argument(
             "--index", help="index CSV with path,subject,action (paths relative to the folder)"
         )
-        sp.add_argument("--quiet", action="store_true", help="no progress bar (there is none without the optional tqdm)")
+        sp.add_argument(
+            "--quiet",
+            action="store_true",
+            help="no progress bar (there is none without the optional tqdm)",
+        )
 
-    d = sub.add_parser("demo", help="synthesize a corpus, evaluate it, draw a query and its match")
+    def machine_output(sp: argparse.ArgumentParser, what: str) -> None:
+        sp.add_argument(
+            "--json",
+            action="store_true",
+            help=f"write {what} as one JSON document on stdout (the text report goes to "
+            "stderr)",
+        )
+        sp.add_argument(
+            "--predictions",
+            metavar="FILE.csv",
+            help="write the per-take predictions to this CSV file (with a header row)",
+        )
+
+    corpus_help = f"one of {', '.join(CORPORA)}, or a folder (with --pattern or --index)"
+    d = verb("demo", "synthesize a corpus, evaluate it, draw a query and its match")
     common(d)
-    d.add_argument("--out", default="demo-output")
+    d.add_argument("--out", default="demo-output",
+                   help="folder for the corpus and the PNGs (default: demo-output)")  # fmt: skip
     d.set_defaults(func=cmd_demo)
-    e = sub.add_parser("evaluate", help="leave-one-subject-out on a corpus")
-    e.add_argument("corpus", help=f"one of {CORPORA} or a folder (with --pattern or --index)")
+    e = verb("evaluate", "leave-one-subject-out on a corpus")
+    e.add_argument("corpus", help=corpus_help)
     common(e)
     e.add_argument(
         "--method",
@@ -365,23 +623,25 @@ def main(argv=None) -> int:
         choices=(*METHODS, "all"),
         help="recognizer (all: every one, with a summary table)",
     )
-    e.add_argument("--out", default="evaluate-output")
+    e.add_argument("--out", default="evaluate-output",
+                   help="folder for the confusion PNGs (default: evaluate-output)")  # fmt: skip
     e.add_argument(
         "--markdown", help="with --method all: append the summary as a Markdown table to this file"
     )
+    machine_output(e, "the accuracy, its Wilson interval, the confusion, the predictions and "
+                      "the settings (with --method all a list, one per method)")  # fmt: skip
     e.set_defaults(func=cmd_evaluate)
-    r = sub.add_parser("recognize", help="recognize motion files against a corpus")
-    r.add_argument("files", nargs="+")
-    r.add_argument("--corpus", required=True)
+    r = verb("recognize", "recognize motion files against a corpus")
+    r.add_argument("files", nargs="+", help="motion files (BVH, or AMC with --asf)")
+    r.add_argument("--corpus", required=True, help="the known motions: " + corpus_help)
     r.add_argument("--asf", help="ASF skeleton for AMC files")
     r.add_argument("--method", default="paper", choices=METHODS, help="recognizer")
     common(r)
+    machine_output(r, "the recognized action and nearest subject of each file, and the settings")
     r.set_defaults(func=cmd_recognize)
-    y = sub.add_parser(
-        "synthesize", help="synthesize a new person's other actions from one motion file"
-    )
+    y = verb("synthesize", "synthesize a new person's other actions from one motion file")
     y.add_argument("file", help="a motion (BVH, or AMC with --asf) of a person doing --action")
-    y.add_argument("--corpus", required=True)
+    y.add_argument("--corpus", required=True, help="the model's motions: " + corpus_help)
     y.add_argument("--action", required=True, help="the corpus action the file shows")
     y.add_argument("--to", nargs="+", help="actions to synthesize (default: all others)")
     y.add_argument("--exclude", nargs="+", default=[], help="corpus subjects to leave out")
@@ -389,15 +649,23 @@ def main(argv=None) -> int:
     y.add_argument("--ridge", type=float, default=0.0, help="relative ridge of the signature")
     y.add_argument("--asf", help="ASF skeleton for an AMC file")
     common(y)
-    y.add_argument("--out", default="synthesize-output")
+    y.add_argument("--out", default="synthesize-output",
+                   help="folder for the BVH files and PNGs (default: synthesize-output)")  # fmt: skip
     y.set_defaults(func=cmd_synthesize)
-    i = sub.add_parser("info", help="OpenCL platforms and devices")
+    i = verb("info", "list the OpenCL platforms and devices")
     i.set_defaults(func=cmd_info)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); returns the exit status
+    (argparse exits with 2 on a usage error)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = p.parse_args(argv)
+    args = build_parser().parse_args(argv)
     args.argv = argv
     try:
-        return args.func(args)
+        status: int = args.func(args)
+        return status
     except _user_errors() as e:
         # a bad file, folder or argument (named in the message) or a device failure: no traceback
         where = f"{e.filename}: {e.strerror}" if isinstance(e, OSError) and e.filename else e
@@ -405,7 +673,7 @@ def main(argv=None) -> int:
         return 1
 
 
-def _user_errors() -> tuple:
+def _user_errors() -> tuple[type[Exception], ...]:
     """Exceptions that report bad input or a device failure: ValueError, OSError, Error."""
     from . import _core
 

@@ -35,5 +35,5 @@ class Error(RuntimeError):
             return f"{self.status_name} (status {self.status}): {self.detail}"
         return f"{self.status_name} (status {self.status})"
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type, tuple[int, str, str]]:
         return (type(self), (self.status, self.status_name, self.detail))

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Mapping
+from typing import Any, TypeVar
+
+_V = TypeVar("_V")
 
 __all__ = [
     "CRITERIA",
@@ -45,7 +48,7 @@ METHODS = {
 }
 
 
-def choose(table: Mapping[str, int], value, name: str) -> int:
+def choose(table: Mapping[str, _V], value: object, name: str) -> _V:
     """The enum value of option `name` spelled `value`; ValueError naming both otherwise."""
     if isinstance(value, str) and value in table:
         return table[value]
@@ -53,7 +56,7 @@ def choose(table: Mapping[str, int], value, name: str) -> int:
     raise ValueError(f"{name}: expected one of {names}, got {value!r}")
 
 
-def ranks3(ranks, name: str = "ranks") -> tuple[int, int, int]:
+def ranks3(ranks: Any, name: str = "ranks") -> tuple[int, int, int]:
     """``None`` or 3 entries (each an int >= 1 or None) as C's ``rank[3]`` (0: numerical rank)."""
     if ranks is None:
         return (0, 0, 0)

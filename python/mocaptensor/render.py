@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import textwrap
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -13,9 +15,10 @@ from .mocap.motion import Motion
 
 __all__ = ["plot_confusion", "render_side_by_side"]
 
+TITLE_POINTS = 11.0  # font size of a confusion plot's title
 
 
-def _pyplot():
+def _pyplot() -> Any:
     try:
         import matplotlib
     except ImportError:
@@ -82,7 +85,7 @@ def render_side_by_side(
     up = _UP[up_axis]
     plt = _pyplot()
     fig, axes = plt.subplots(2, n_frames, figsize=(1.8 * n_frames, 4.4), squeeze=False)
-    for row, (motion, title) in enumerate(zip((motion_a, motion_b), titles, strict=True)):
+    for row, (motion, title) in enumerate(zip((motion_a, motion_b), titles)):
         pts = motion.positions(end_sites=True)  # (F, P, 3)
         # Joints above the heading joint (a constant joint_Root above Hips) are not drawn.
         top = heading_joint(motion, FeatureSpec(up_axis=up_axis))
@@ -142,7 +145,8 @@ def plot_confusion(
     plt = _pyplot()
     k = m.shape[0]
     size = 1.2 + 0.45 * k
-    fig, ax = plt.subplots(figsize=(size + 1.0, size))
+    width = max(size + 1.0, 4.0)
+    fig, ax = plt.subplots(figsize=(width, size + 0.4))
     im = ax.imshow(m, cmap="Blues", vmin=0.0)
     fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
     ax.set_xticks(range(k), labels, rotation=60, ha="right", fontsize=8)
@@ -150,7 +154,9 @@ def plot_confusion(
     ax.set_xlabel("recognized")
     ax.set_ylabel("true")
     if title:
-        ax.set_title(title)
+        # a title longer than the figure is wide is wrapped (about 0.55 em a character)
+        chars = max(12, int(0.8 * width * 72 / (0.55 * TITLE_POINTS)))
+        ax.set_title("\n".join(textwrap.wrap(title, chars)), fontsize=TITLE_POINTS)
     top = m.max() if m.size else 0.0
     for i in range(k):
         for j in range(k):
@@ -158,5 +164,6 @@ def plot_confusion(
             ax.text(j, i, text, ha="center", va="center", fontsize=7,
                     color="white" if m[i, j] > 0.5 * top else "black")  # fmt: skip
     fig.tight_layout()
-    fig.savefig(os.fspath(path), dpi=100)
+    # the saved area grows to hold every label and the title, so nothing is cut off
+    fig.savefig(os.fspath(path), dpi=100, bbox_inches="tight", pad_inches=0.1)
     plt.close(fig)

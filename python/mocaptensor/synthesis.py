@@ -22,9 +22,11 @@ features is NumPy.
 from __future__ import annotations
 
 import operator
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .features import FeatureSpec, features
 from .features.inverse import _check_invertible, motion_from_features
@@ -34,7 +36,7 @@ __all__ = ["MultilinearMotionModel", "motion_from_features", "synthesize_motions
 
 
 # ----------------------------------------------------------------------------------- model
-def _label_index(value, labels: list, what: str) -> int:
+def _label_index(value: Any, labels: list, what: str) -> int:
     """Index of `value` (an int position or one of `labels`) along a mode of size len(labels)."""
     if isinstance(value, str):
         if value not in labels:
@@ -85,7 +87,12 @@ class MultilinearMotionModel:
         ``0 .. N-1``).
     """
 
-    def __init__(self, rank=None, ridge: float = 0.0, rank_tol: float = 1e-10) -> None:
+    def __init__(
+        self,
+        rank: Any = None,
+        ridge: float = 0.0,
+        rank_tol: float = 1e-10,
+    ) -> None:
         self.rank = rank
         self.ridge = ridge
         self.rank_tol = rank_tol
@@ -95,7 +102,9 @@ class MultilinearMotionModel:
         state.pop("_models", None)  # handles on the OpenCL device; rebuilt lazily
         return state
 
-    def fit(self, D, people: Sequence | None = None, actions: Sequence | None = None):
+    def fit(
+        self, D: ArrayLike, people: Sequence | None = None, actions: Sequence | None = None
+    ) -> MultilinearMotionModel:
         """Decompose the data tensor.
 
         Parameters
@@ -133,7 +142,7 @@ class MultilinearMotionModel:
         self.actions_ = actions
         return self
 
-    def _model(self, ridge):
+    def _model(self, ridge: float) -> Any:
         """The compiled model with this ridge (one per ridge value asked for, built once)."""
         from ._core import Multilinear  # the compiled extension, only when a model is fitted
         from .options import ranks3
@@ -153,7 +162,7 @@ class MultilinearMotionModel:
         if not hasattr(self, "bases_"):
             raise ValueError("this MultilinearMotionModel is not fitted yet; call fit(D) first")
 
-    def _vector(self, d, what: str) -> np.ndarray:
+    def _vector(self, d: ArrayLike, what: str) -> np.ndarray:
         d = np.asarray(d, dtype=np.float64)
         t = self.bases_.shape[1]
         if d.shape != (t,):
@@ -162,7 +171,7 @@ class MultilinearMotionModel:
             raise ValueError(f"{what}: holds non-finite values")
         return d
 
-    def action_basis(self, action) -> np.ndarray:
+    def action_basis(self, action: Hashable) -> np.ndarray:
         """``B_a = Z x2 U2[a] x3 U3`` as a matrix.
 
         Parameters
@@ -176,7 +185,7 @@ class MultilinearMotionModel:
         self._fitted()
         return self.bases_[_label_index(action, self.actions_, "action")].copy()
 
-    def reconstruct(self, person, action) -> np.ndarray:
+    def reconstruct(self, person: Hashable, action: Hashable) -> np.ndarray:
         """Person i doing action j: ``Z x1 U1[i] x2 U2[j] x3 U3``.
 
         Parameters
@@ -192,7 +201,9 @@ class MultilinearMotionModel:
         i = _label_index(person, self.people_, "person")
         return self.synthesize(self.factors_[0][i], action)
 
-    def signature(self, d, action, ridge: float | None = None) -> np.ndarray:
+    def signature(
+        self, d: ArrayLike, action: Hashable, ridge: float | None = None
+    ) -> np.ndarray:
         """Person signature of a motion of a (new) person in a known action.
 
         ``p = argmin_p |B_a p - d|^2 + lambda |p|^2``, ``lambda = ridge * |Z|_F^2 / (N r1)``;
@@ -219,7 +230,7 @@ class MultilinearMotionModel:
         model = self._model(self.ridge if ridge is None else ridge)
         return model.recognize(d[None, :])[1][0, a].copy()
 
-    def synthesize(self, signature, action=None) -> np.ndarray:
+    def synthesize(self, signature: ArrayLike, action: Hashable | None = None) -> np.ndarray:
         """Motion of the person with a given signature: ``Z x1 p x2 U2[b] x3 U3 = B_b p``.
 
         Parameters
@@ -247,7 +258,9 @@ class MultilinearMotionModel:
         motions = self._model(self.ridge).synthesize(signatures, actions)
         return motions if action is None else motions[0]
 
-    def synthesize_actions(self, d, action, ridge: float | None = None) -> np.ndarray:
+    def synthesize_actions(
+        self, d: ArrayLike, action: Hashable, ridge: float | None = None
+    ) -> np.ndarray:
         """All N actions of the person who performed `d` as `action`.
 
         ``synthesize(signature(d, action, ridge))``; row `action` is the model's fit of `d`.
@@ -268,7 +281,7 @@ class MultilinearMotionModel:
 def synthesize_motions(
     model: MultilinearMotionModel,
     motion: Motion,
-    action,
+    action: Hashable,
     spec: FeatureSpec | None = None,
     targets: Sequence | None = None,
     reference: np.ndarray | None = None,

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._core import fibre_gram as _c_fibre_gram
 from ._core import fold as _c_fold
@@ -38,7 +40,7 @@ __all__ = [
 ]
 
 
-def _real(x, name: str) -> np.ndarray:
+def _real(x: ArrayLike, name: str) -> np.ndarray:
     """``x`` as an ndarray of reals (no copy when it already is one); complex is an error."""
     arr = np.asarray(x)
     if np.iscomplexobj(arr):
@@ -48,14 +50,14 @@ def _real(x, name: str) -> np.ndarray:
     return arr
 
 
-def _index(value, name: str) -> int:
+def _index(value: Any, name: str) -> int:
     try:
         return operator.index(value)
     except TypeError:
         raise TypeError(f"{name}: expected an int, got {type(value).__name__}") from None
 
 
-def _hosvd_rank(rank, order: int) -> list[int] | None:
+def _hosvd_rank(rank: Any, order: int) -> list[int] | None:
     """hosvd's ``rank`` (None, one int, or one int-or-None per mode) as C's per-mode ranks.
 
     The one parse of ``rank``: ``None`` entries become 0 (the numerical rank); the upper bound
@@ -86,7 +88,7 @@ def _hosvd_rank(rank, order: int) -> list[int] | None:
 # ---------------------------------------------------------------------------
 
 
-def unfold(x, mode: int, order: str = "numpy", *, context: Context | None = None) -> np.ndarray:
+def unfold(x: ArrayLike, mode: int, order: str = "numpy", *, context: Context | None = None) -> np.ndarray:
     """Mode-``mode`` unfolding (matricization) of a tensor.
 
     Parameters
@@ -108,12 +110,12 @@ def unfold(x, mode: int, order: str = "numpy", *, context: Context | None = None
     -------
     ndarray, shape (I_mode, prod_{k != mode} I_k)
     """
-    order = choose(UNFOLD_ORDERS, order, "order")
-    return _c_unfold(_real(x, "x"), _index(mode, "mode"), order, context)
+    code = choose(UNFOLD_ORDERS, order, "order")
+    return _c_unfold(_real(x, "x"), _index(mode, "mode"), code, context)
 
 
 def fold(
-    mat, mode: int, shape: Sequence[int], order: str = "numpy", *, context: Context | None = None
+    mat: ArrayLike, mode: int, shape: Sequence[int], order: str = "numpy", *, context: Context | None = None
 ) -> np.ndarray:
     """Inverse of :func:`unfold`.
 
@@ -136,12 +138,12 @@ def fold(
         The tensor ``x`` with ``unfold(x, mode, order) == mat``.
     """
     shape = [_index(s, "shape") for s in shape]
-    order = choose(UNFOLD_ORDERS, order, "order")
-    return _c_fold(_real(mat, "mat"), _index(mode, "mode"), shape, order, context)
+    code = choose(UNFOLD_ORDERS, order, "order")
+    return _c_fold(_real(mat, "mat"), _index(mode, "mode"), shape, code, context)
 
 
 def mode_dot(
-    x, matrix, mode: int, transpose: bool = False, *, context: Context | None = None
+    x: ArrayLike, matrix: ArrayLike, mode: int, transpose: bool = False, *, context: Context | None = None
 ) -> np.ndarray:
     """n-mode product ``x x_mode matrix`` (TensorLy's :func:`tensorly.tenalg.mode_dot`).
 
@@ -172,7 +174,12 @@ def mode_dot(
 
 
 def multi_mode_dot(
-    x, matrices, modes=None, transpose: bool = False, *, context: Context | None = None
+    x: ArrayLike,
+    matrices: Sequence[ArrayLike],
+    modes: Sequence[int] | None = None,
+    transpose: bool = False,
+    *,
+    context: Context | None = None,
 ) -> np.ndarray:
     """Chain of n-mode products ``x x_{modes[0]} matrices[0] x_{modes[1]} matrices[1] ...``.
 
@@ -203,7 +210,7 @@ def multi_mode_dot(
     return _c_multi_mode_dot(_real(x, "x"), mats, modes, bool(transpose), context)
 
 
-def unfolding_gram(x, mode: int, *, context: Context | None = None) -> np.ndarray:
+def unfolding_gram(x: ArrayLike, mode: int, *, context: Context | None = None) -> np.ndarray:
     """Gram matrix of the mode-``mode`` unfolding, ``X_(n) X_(n)^T``.
 
     Parameters
@@ -223,7 +230,7 @@ def unfolding_gram(x, mode: int, *, context: Context | None = None) -> np.ndarra
     return _c_unfolding_gram(_real(x, "x"), _index(mode, "mode"), context)
 
 
-def fibre_gram(x, mode: int, *, context: Context | None = None) -> np.ndarray:
+def fibre_gram(x: ArrayLike, mode: int, *, context: Context | None = None) -> np.ndarray:
     """Inner products of all mode-``mode`` fibres, ``X_(n)^T X_(n)`` (numpy unfolding order).
 
     Parameters
@@ -269,12 +276,19 @@ class HOSVDResult(tuple):
         ``core.shape``.
     """
 
-    def __new__(cls, core, factors, singular_values=None):
+    _singular_values: list | None
+
+    def __new__(  # noqa: PYI034 - typing.Self is Python 3.11's
+        cls,
+        core: np.ndarray,
+        factors: Sequence[np.ndarray],
+        singular_values: Sequence[np.ndarray] | None = None,
+    ) -> HOSVDResult:
         self = super().__new__(cls, (core, list(factors)))
         self._singular_values = None if singular_values is None else list(singular_values)
         return self
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type, tuple[Any, ...]]:
         return (type(self), (self[0], self[1], self._singular_values))
 
     @property
@@ -309,8 +323,8 @@ class HOSVDResult(tuple):
 
 
 def hosvd(
-    x,
-    rank=None,
+    x: ArrayLike,
+    rank: int | Sequence[int | None] | None = None,
     tol: float | None = None,
     method: str = "auto",
     *,
@@ -358,6 +372,6 @@ def hosvd(
     x = _real(x, "x")
     rank = _hosvd_rank(rank, x.ndim)
     tol = None if tol is None else float(tol)
-    method = choose(FACTOR_METHODS, method, "method")
-    core, factors, svals = _c_hosvd(x, rank, tol, method, context)
+    code = choose(FACTOR_METHODS, method, "method")
+    core, factors, svals = _c_hosvd(x, rank, tol, code, context)
     return HOSVDResult(core, factors, svals)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import json
 import os
 import re
 import shutil
@@ -24,6 +25,7 @@ from mocaptensor.features import FeatureSpec, features
 from mocaptensor.mocap.bvh import write_bvh
 from mocaptensor.mocap.gait_corpus import write_corpus
 from mocaptensor.mocap.motion import Motion
+from mocaptensor.recognition.statistics import wilson_interval
 
 PNG = b"\x89PNG\r\n\x1a\n"
 PATTERN = "{subject}_{action}.bvh"
@@ -142,8 +144,8 @@ def test_recognize_motion_files(corpus_dir, tmp_path, capsys):
     corpus = load_corpus(corpus_dir, pattern=PATTERN, spec=FeatureSpec(n_frames=FRAMES))
     model = mct.MotionRecognizer().fit(
         corpus.take_vectors,
-        [corpus.subjects[s] for s in corpus.take_subjects],
         [corpus.actions[a] for a in corpus.take_actions],
+        subjects=[corpus.subjects[s] for s in corpus.take_subjects],
     )
     lines = out.splitlines()
     assert len(lines) == len(new)
@@ -185,7 +187,7 @@ def _broken_corpus(corpus_dir, tmp_path, what):
         ("no-index", r"nope\.csv: No such file or directory"),
         ("one-subject", r"needs >= 2 subjects"),
         ("bad-frames", r"n_frames must be an integer >= 2, got 1"),
-        ("out-is-a-file", r"confusion\.png: File exists"),
+        ("out-is-a-file", r"--out .*confusion\.png: is a file, expected a folder"),
     ],
 )
 def test_evaluate_bad_input_is_a_message(case, message, corpus_dir, tmp_path, capsys):
@@ -335,3 +337,208 @@ def test_features_preset_recognition(tmp_path, capsys):
     t_rec = int(re.search(r"T = (\d+)", capsys.readouterr().out).group(1))
     assert main(base + ["--features", "recognition", "--no-normalize", "--frames", "16"]) == 0
     assert int(re.search(r"T = (\d+)", capsys.readouterr().out).group(1)) == t_rec  # summary
+
+
+# --------------------------------------------------------------- version, help, exit codes
+def test_version_names_the_package_and_the_c_library(capsys):
+    code, out, err = _run(capsys, "--version")
+    assert code == 0, err
+    assert out == f"mocaptensor {mct.__version__} (C library {mct._core.__version__})\n"
+    assert re.fullmatch(r"\d+\.\d+\.\d+", mct._core.__version__)
+
+
+def _parsers():
+    """(name, parser) of the command and of each verb."""
+    import argparse
+
+    from mocaptensor.cli import build_parser
+
+    top = build_parser()
+    verbs = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
+    return [("mocaptensor", top), *verbs.choices.items()]
+
+
+MARKUP = re.compile(r"``|:(func|class|mod|meth|attr|data|ref):|\*\*|`[^`]+`_")
+
+
+def test_every_option_has_help_without_markup():
+    names = []
+    for name, parser in _parsers():
+        assert not MARKUP.search(parser.description or ""), name
+        for action in parser._actions:
+            names.append((name, action.dest))
+            assert action.help, f"{name} {action.option_strings or action.dest}: no help"
+            assert not MARKUP.search(action.help), f"{name} {action.dest}: {action.help}"
+        text = parser.format_help()
+        assert not MARKUP.search(text), name
+        # the exit codes are in every --help
+        assert "exit status:" in text and re.search(r"^  0  success$", text, re.MULTILINE)
+        assert re.search(r"^  1  bad input .*$", text, re.MULTILINE)
+        assert re.search(r"^  2  usage error .*$", text, re.MULTILINE)
+    # the options that once had no help are among those checked
+    for verb, dest in [("evaluate", "out"), ("recognize", "corpus"), ("recognize", "files"),
+                       ("demo", "out"), ("evaluate", "criterion"), ("evaluate", "json")]:
+        assert (verb, dest) in names  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("argv", "code"),
+    [(["--help"], 0), (["evaluate", "--help"], 0), (["no-such-verb"], 2),
+     (["evaluate", "demo", "--no-such-option"], 2), (["evaluate", "demo", "--frames", "x"], 2),
+     (["recognize", "a.bvh", "--corpus", "no-such-folder", "--pattern", PATTERN], 1)],
+)  # fmt: skip
+def test_exit_codes(argv, code, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    got, out, err = _run(capsys, *argv)
+    assert got == code
+    if code == 0:
+        assert "exit status:" in out
+    elif code == 2:
+        assert "usage: mocaptensor" in err
+    else:
+        assert err == "mocaptensor: corpus 'no-such-folder' is neither one of " \
+            "('demo', 'hdm05', 'bandai') nor a folder\n"  # fmt: skip
+
+
+# ------------------------------------------------------------------------ --json, --predictions
+def _read_csv(path):
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.reader(fh))
+
+
+def test_evaluate_json_matches_the_text_and_the_api(corpus_dir, tmp_path, capsys):
+    argv = ["evaluate", corpus_dir, "--pattern", PATTERN, "--frames", FRAMES, "--quiet",
+            "--out", tmp_path / "out"]  # fmt: skip
+    code, text, err = _run(capsys, *argv)
+    assert code == 0, err
+    csv_path = tmp_path / "p.csv"
+    code, out, err = _run(capsys, *argv, "--json", "--predictions", csv_path)
+    assert code == 0, err
+    doc = json.loads(out)  # the whole of stdout is the document
+    # the text report went to stderr, and it is the text of the run without --json
+    res = _check_against_api(err, corpus_dir, pattern=PATTERN)
+    correct, n, rows = _printed_result(text)
+    assert (doc["correct"], doc["queries"]) == (correct, n) == _printed_result(err)[:2]
+    assert doc["accuracy"] == pytest.approx(correct / n, abs=1e-15) == res.accuracy
+    lo, hi = wilson_interval(correct, n)
+    assert doc["interval"] == {"low": lo, "high": hi, "confidence": 0.95, "method": "wilson"}
+    assert doc["labels"] == list(res.classes) == list(EMOTIONS_SORTED)
+    assert doc["confusion"] == res.confusion.tolist()
+    assert {t: dict(zip(doc["labels"], r)) for t, r in zip(doc["labels"], doc["confusion"])} \
+        == rows  # fmt: skip
+    assert doc["predictions"] == [
+        {"subject": s, "true": t, "predicted": p, "nearest_subject": ns}
+        for s, t, p, ns in res.predictions
+    ]
+    assert (doc["method"], doc["subjects"], doc["actions"], doc["chance"]) == (
+        "paper", 3, 3, pytest.approx(1 / 3))
+    settings = doc["settings"]
+    assert settings["command_line"] == ["mocaptensor", *map(str, argv), "--json",
+                                        "--predictions", str(csv_path)]  # fmt: skip
+    assert (settings["corpus"], settings["method"], settings["frames"]) == (
+        str(corpus_dir), "paper", FRAMES)
+    assert (settings["criterion"], settings["path"], settings["normalize"]) == (
+        "relative", "fast", False)
+    assert settings["pattern"] == PATTERN and settings["index"] is None
+    assert settings["features"]["preset"] == "paper"
+    assert settings["features"]["n_frames"] == FRAMES
+    assert settings["features"]["representation"] == FeatureSpec().representation
+    # the CSV holds the same predictions, under a header row
+    table = _read_csv(csv_path)
+    assert table[0] == ["method", "subject", "true", "predicted", "nearest_subject"]
+    assert table[1:] == [["paper", *p.values()] for p in doc["predictions"]]
+    assert f"wrote {csv_path}" in err
+
+
+EMOTIONS_SORTED = sorted(EMOTIONS)
+
+
+def test_evaluate_all_json_is_a_list_per_method(corpus_dir, tmp_path, capsys):
+    from mocaptensor.cli import METHODS
+
+    csv_path = tmp_path / "all.csv"
+    code, out, err = _run(capsys, "evaluate", corpus_dir, "--pattern", PATTERN, "--frames",
+                          FRAMES, "--quiet", "--method", "all", "--out", tmp_path / "out",
+                          "--json", "--predictions", csv_path)  # fmt: skip
+    assert code == 0, err
+    docs = json.loads(out)
+    assert [d["method"] for d in docs] == list(METHODS)
+    assert all(d["queries"] == 9 and len(d["predictions"]) == 9 for d in docs)
+    assert [d["settings"]["method"] for d in docs] == list(METHODS)
+    # the summary table (on stderr) prints each method's accuracy
+    for d in docs:
+        assert re.search(rf"^{re.escape(d['method'])} +{100 * d['accuracy']:.1f}%", err,
+                         re.MULTILINE)  # fmt: skip
+    table = _read_csv(csv_path)
+    assert len(table) == 1 + 9 * len(METHODS)
+    assert [row[0] for row in table[1::9]] == list(METHODS)
+    # nearest-mean names no nearest subject: null in JSON, an empty field in the CSV
+    mean = docs[list(METHODS).index("nearest-mean")]
+    assert {p["nearest_subject"] for p in mean["predictions"]} == {None}
+    assert {row[4] for row in table[1:] if row[0] == "nearest-mean"} == {""}
+
+
+def test_recognize_json_and_predictions(corpus_dir, tmp_path, capsys):
+    new = write_corpus(tmp_path / "new", n_people=1, emotions=("sad", "happy"), seed=11)
+    argv = ["recognize", *new, "--corpus", corpus_dir, "--pattern", PATTERN, "--frames", FRAMES,
+            "--quiet"]  # fmt: skip
+    code, text, err = _run(capsys, *argv)
+    assert code == 0, err
+    csv_path = tmp_path / "sub" / "r.csv"  # a folder that does not exist yet is made
+    code, out, err = _run(capsys, *argv, "--json", "--predictions", csv_path)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert err.startswith(text)  # the text lines went to stderr
+    expected = []
+    for line, path in zip(text.splitlines(), new):
+        m = re.fullmatch(rf"{re.escape(str(path))}: action (\w+) \(nearest subject (\w+)\)", line)
+        expected.append({"file": str(path), "predicted": m.group(1),
+                         "nearest_subject": m.group(2)})  # fmt: skip
+    assert doc["predictions"] == expected
+    corpus = load_corpus(corpus_dir, pattern=PATTERN, spec=FeatureSpec(n_frames=FRAMES))
+    assert doc["labels"] == list(corpus.actions)
+    assert doc["settings"]["method"] == "paper" and doc["settings"]["frames"] == FRAMES
+    table = _read_csv(csv_path)
+    assert table == [["file", "predicted", "nearest_subject"],
+                     *[list(e.values()) for e in expected]]  # fmt: skip
+
+
+# -------------------------------------------------------------------------- output paths
+@pytest.mark.parametrize("case", ["under-a-file", "a-folder", "unwritable", "markdown-under-a-file",
+                                  "out-under-a-file"])  # fmt: skip
+def test_output_paths_are_checked_before_the_work(case, corpus_dir, tmp_path, capsys,
+                                                  monkeypatch):  # fmt: skip
+    plain = tmp_path / "plain.txt"
+    plain.write_text("")
+    out_dir = tmp_path / "out"
+    extra, option = [], "--predictions"
+    if case == "under-a-file":
+        target, message = plain / "p.csv", f"{plain} is a file, not a folder"
+    elif case == "a-folder":
+        target, message = tmp_path, "is a folder, expected a file"
+    elif case == "unwritable":
+        locked = tmp_path / "locked"
+        locked.mkdir()
+        target, message = locked / "p.csv", f"folder {locked} is not writable"
+        real = os.access  # root may write anywhere: the check asks os.access, stubbed here
+        monkeypatch.setattr(os, "access",
+                            lambda p, mode: False if str(p) == str(locked) else real(p, mode))
+    elif case == "markdown-under-a-file":
+        option, extra = "--markdown", ["--method", "all"]
+        target, message = plain / "r.md", f"{plain} is a file, not a folder"
+    else:
+        option, target, out_dir = "--out", None, plain / "out"
+        message = f"{plain} is a file, not a folder"
+    args = [option, target] if target is not None else []
+    code, out, err = _run(capsys, "evaluate", corpus_dir, "--pattern", PATTERN, "--frames",
+                          FRAMES, "--quiet", "--out", out_dir, *extra, *args)  # fmt: skip
+    assert code == 1
+    shown = target if target is not None else out_dir
+    assert err == f"mocaptensor: {option} {shown}: {message}\n"
+    assert out == "" and not out_dir.exists()  # no work was done
+    # recognize checks its --predictions too
+    if case == "under-a-file":
+        code, out, err = _run(capsys, "recognize", corpus_dir / "person01_sad.bvh", "--corpus",
+                              corpus_dir, "--pattern", PATTERN, "--predictions", target)  # fmt: skip
+        assert (code, out) == (1, "")
+        assert err == f"mocaptensor: --predictions {target}: {message}\n"

@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import sys
 import types
+from typing import TYPE_CHECKING
 
 from .alignment import dtw_path, dtw_warp
 from .channels import feature_channels, feature_names
@@ -63,6 +64,11 @@ from .inverse import motion_from_features
 from .normalization import FeatureNormalizer
 from .presets import FEATURE_PRESETS, preset
 from .spec import VELOCITY_WEIGHT, FeatureSpec, feature_rows
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from ..mocap.motion import Motion
 
 __all__ = [
     "FEATURE_PRESETS",
@@ -86,7 +92,12 @@ __all__ = [
 class _CallableModule(types.ModuleType):
     """This module's type: calling the module calls :func:`features`."""
 
-    def __call__(self, motion, spec=None, reference=None):
+    def __call__(
+        self,
+        motion: Motion,
+        spec: FeatureSpec | None = None,
+        reference: np.ndarray | None = None,
+    ) -> np.ndarray:
         return features(motion, spec, reference)
 
 

@@ -51,7 +51,7 @@ def _position_columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str,
     while p >= 0:
         trunk.add(p)
         p = sk.joints[p].parent
-    out = []
+    out: list[tuple[str, str, object]] = []
     for j, joint in enumerate(sk.joints):
         if j in trunk:
             continue

@@ -87,7 +87,9 @@ def heading_angles(motion: Motion, spec: FeatureSpec | None = None) -> np.ndarra
     return np.angle(np.exp(2j * np.arctan2(v, w)))
 
 
-def _removed_heading(motion: Motion, spec: FeatureSpec, world: np.ndarray | None = None):
+def _removed_heading(
+    motion: Motion, spec: FeatureSpec, world: np.ndarray | None = None
+) -> np.ndarray:
     """Heading angle removed in every frame, shape (F,): per frame, or the clip's first or mean
     heading (zeros with ``heading=None``); `world` is the heading joint's world rotation."""
     if spec.heading is None:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 import operator
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..mocap.motion import Motion, channel_kind, euler_to_matrix, matrix_to_euler, rotation_about
 from .channels import feature_channels
@@ -33,7 +35,7 @@ _INVERTIBLE_FIELDS = {
 _INVERTIBLE_REPRESENTATIONS = ("euler", "sincos", "rotvec")
 
 
-def _same(a, b) -> bool:
+def _same(a: Any, b: Any) -> bool:
     try:
         return bool(a == b)
     except (TypeError, ValueError):  # arrays and the like
@@ -101,12 +103,16 @@ def _fill_frames(template: Motion, n: int, fill: str) -> np.ndarray:
     return np.repeat(rest[None, :], n, axis=0)
 
 
-def _parse_columns(template: Motion, names: list[str], representation: str):
+def _parse_columns(
+    template: Motion, names: list[str], representation: str
+) -> tuple[list[tuple[int, int]], list[tuple[int, int, int]], dict[int, list]]:
     """Where each feature column goes: lists of (d, channel), (d_sin, d_cos, channel) and
     {joint: [d_x, d_y, d_z]}."""
     sk = template.skeleton
     index = {c: k for k, c in enumerate(template.channels)}
-    direct, sincos, rotvec = [], {}, {}
+    direct: list[tuple[int, int]] = []
+    sincos: dict[int, list] = {}
+    rotvec: dict[int, list] = {}
     for d, name in enumerate(names):
         if representation == "rotvec" and name[-9:-1] == ".rotvec_" and name[-1] in "xyz":
             j = sk.index(name[:-9])
@@ -128,7 +134,7 @@ def _parse_columns(template: Motion, names: list[str], representation: str):
 
 
 def motion_from_features(
-    vector,
+    vector: ArrayLike,
     template: Motion,
     spec: FeatureSpec | None = None,
     n_frames: int | None = None,

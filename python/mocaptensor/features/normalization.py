@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .spec import FeatureSpec, feature_rows
 
@@ -47,7 +48,7 @@ class FeatureNormalizer:
         self.spec = spec
         self.tol = tol
 
-    def _rows(self, X, what: str) -> np.ndarray:
+    def _rows(self, X: ArrayLike, what: str) -> np.ndarray:
         spec = FeatureSpec() if self.spec is None else self.spec
         X = np.asarray(X, dtype=np.float64)
         if X.ndim == 1:
@@ -64,7 +65,7 @@ class FeatureNormalizer:
             )
         return X.reshape(X.shape[0], rows, -1)
 
-    def fit(self, X) -> FeatureNormalizer:
+    def fit(self, X: ArrayLike) -> FeatureNormalizer:
         """Learn the per-channel statistics.
 
         Parameters
@@ -93,7 +94,7 @@ class FeatureNormalizer:
         self.active_ = scale > self.tol * max(float(scale.max()), 1e-300)
         return self
 
-    def transform(self, X) -> np.ndarray:
+    def transform(self, X: ArrayLike) -> np.ndarray:
         """Z-score feature vectors with the fitted statistics.
 
         Parameters
@@ -115,6 +116,6 @@ class FeatureNormalizer:
         R *= inv
         return R.reshape(shape)
 
-    def fit_transform(self, X) -> np.ndarray:
+    def fit_transform(self, X: ArrayLike) -> np.ndarray:
         """``fit(X).transform(X)``."""
         return self.fit(X).transform(X)

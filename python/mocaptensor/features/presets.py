@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 from .normalization import FeatureNormalizer
 from .spec import FeatureSpec
@@ -24,7 +25,7 @@ from .spec import FeatureSpec
 __all__ = ["FEATURE_PRESETS", "preset"]
 
 #: name -> (FeatureSpec keyword arguments, whether to z-score per channel)
-FEATURE_PRESETS = {
+FEATURE_PRESETS: dict[str, tuple[dict[str, Any], bool]] = {
     "paper": ({}, False),
     "recognition": (
         {"n_frames": 32, "representation": "quaternion", "summary": "stats+velocity"},
@@ -33,7 +34,7 @@ FEATURE_PRESETS = {
 }
 
 
-def preset(name: str, **overrides) -> tuple[FeatureSpec, FeatureNormalizer | None]:
+def preset(name: str, **overrides: Any) -> tuple[FeatureSpec, FeatureNormalizer | None]:
     """The FeatureSpec of a named preset (fields in ``overrides`` replaced) and its
     normalizer (unfitted) or None.
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -116,7 +117,7 @@ def gait_skeleton(scale: float = 1.0) -> Skeleton:
 
 def _person_style(rng: np.random.Generator) -> dict:
     """Random per-person perturbation of the basic walk."""
-    style = {}
+    style: dict[str, Any] = {}
     for key, (_, harmonics) in _BASE.items():
         style[key] = {
             "offset": rng.normal(0.0, 3.0),
