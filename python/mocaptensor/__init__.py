@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+from typing import Any
 
 __version__ = "0.1.0"
 
@@ -201,7 +202,7 @@ _RECOGNITION_NAMES = {
 }
 
 
-def __getattr__(name: str) -> object:
+def __getattr__(name: str) -> Any:
     if name in _RECOGNITION_NAMES and _CORE_IMPORT_ERROR is None:
         home = importlib.import_module(f".recognition.{_RECOGNITION_NAMES[name]}", __name__)
         value = getattr(home, name)

@@ -246,7 +246,7 @@ def _evaluate(
     method: str = "paper",
     png_name: str = "confusion.png",
 ) -> LOSOResult:
-    from . import leave_one_subject_out
+    from .recognition.validation import leave_one_subject_out
     from .render import plot_confusion
 
     labels = [corpus.actions[a] for a in corpus.take_actions]
@@ -422,9 +422,9 @@ def cmd_recognize(args: argparse.Namespace) -> int:
 def _recognize(args: argparse.Namespace) -> tuple[Corpus, list[tuple[str, Any, Any]]]:
     """Fit the recognizer on the corpus, recognize args.files: (corpus, [(file, action,
     nearest subject)]), printing a line per file."""
-    from . import MotionRecognizer
     from .corpus import read_motion
     from .features import features
+    from .recognition.estimator import MotionRecognizer
 
     _check_outputs(args)
     with tempfile.TemporaryDirectory() as tmp:
