@@ -9,23 +9,29 @@ stderr) or a device failure; 2 a usage error (argparse). With ``--json``, ``eval
 from __future__ import annotations
 
 import argparse
-import contextlib
-import csv
 import dataclasses
 import importlib.util
-import json
-import os
-import shlex
 import sys
 import tempfile
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .recognition.statistics import accuracy_interval, per_class_recall, wilson_interval
+from .recognition.statistics import per_class_recall, wilson_interval
+from .reports import (
+    PREDICTION_COLUMNS,
+    check_outputs,
+    confusion_text,
+    plain,
+    print_summary,
+    report_to_stderr,
+    result_document,
+    write_csv,
+    write_json,
+)
 
 if TYPE_CHECKING:
     from .corpus import Corpus
@@ -103,54 +109,15 @@ def _load(name: str, args: argparse.Namespace, workdir: Path) -> tuple[Corpus, P
     return corpus, folder
 
 
-def _confusion_text(confusion: np.ndarray, labels: Sequence[Any]) -> str:
-    width = max(6, max(len(str(lab)) for lab in labels) + 1)
-    head = " " * width + "".join(f"{str(lab)[:width - 1]:>{width}}" for lab in labels)
-    rows = [head]
-    for lab, row in zip(labels, confusion):
-        rows.append(f"{str(lab)[:width - 1]:>{width}}" + "".join(f"{v:>{width}d}" for v in row))
-    return "\n".join(rows)
-
-
-# ------------------------------------------------------------------------ output paths
-def _check_output(path: str, option: str, folder: bool) -> None:
-    """Raise ValueError unless ``path`` can be written: a folder (``folder``) or a file that
-    exists and is writable, or whose nearest existing ancestor is a writable folder."""
-    target = Path(path)
-    what = "folder" if folder else "file"
-    if target.exists():
-        if folder != target.is_dir():
-            kind = "a folder" if target.is_dir() else "a file"
-            raise ValueError(f"{option} {path}: is {kind}, expected a {what}")
-        if not os.access(target, os.W_OK):
-            raise ValueError(f"{option} {path}: not writable")
-        return
-    above = target.absolute().parent
-    while not above.exists():
-        above = above.parent
-    if not above.is_dir():
-        raise ValueError(f"{option} {path}: {above} is a file, not a folder")
-    if not os.access(above, os.W_OK | os.X_OK):
-        raise ValueError(f"{option} {path}: folder {above} is not writable")
-
-
-def _check_outputs(args: argparse.Namespace) -> None:
-    """Every output path of the command line, checked before the work starts."""
-    if getattr(args, "out", None) is not None:
-        _check_output(args.out, "--out", folder=True)
-    for option in ("predictions", "markdown"):
-        if getattr(args, option, None) is not None:
-            _check_output(getattr(args, option), f"--{option}", folder=False)
-
-
-# ------------------------------------------------------------------------- JSON and CSV
-def _plain(value: Any) -> Any:
-    """A label, subject or NumPy scalar as a JSON value."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if value is None or isinstance(value, (str, int, float, bool)):
-        return value
-    return str(value)
+def _rank(text: str) -> int:
+    """An argparse type: an int >= 0 (a usage error otherwise, exit 2)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an int >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an int >= 0, got {value}")
+    return value
 
 
 def _settings(args: argparse.Namespace, corpus: Corpus, method: str) -> dict[str, Any]:
@@ -172,70 +139,6 @@ def _settings(args: argparse.Namespace, corpus: Corpus, method: str) -> dict[str
     elif settings["corpus"] not in CORPORA:
         settings.update(pattern=args.pattern, index=args.index)
     return settings
-
-
-def _result_document(
-    res: LOSOResult, corpus: Corpus, args: argparse.Namespace, method: str, seconds: float
-) -> dict[str, Any]:
-    """One evaluation as a JSON object (``evaluate --json``)."""
-    n = len(res.predictions)
-    correct = round(res.accuracy * n)
-    lo, hi = wilson_interval(correct, n)
-    confusion = np.asarray(res.confusion)
-    return {
-        "corpus": _settings(args, corpus, method)["corpus"],
-        "method": method,
-        "subjects": corpus.shape[0],
-        "actions": corpus.shape[1],
-        "feature_length": corpus.shape[2],
-        "accuracy": float(res.accuracy),
-        "correct": int(correct),
-        "queries": n,
-        "interval": {"low": lo, "high": hi, "confidence": 0.95, "method": "wilson"},
-        "chance": 1.0 / len(res.classes),
-        "labels": [_plain(c) for c in res.classes],
-        "confusion": confusion.astype(int).tolist(),
-        "recall": [float(r) for r in per_class_recall(confusion)],
-        "predictions": [
-            {
-                "subject": _plain(s),
-                "true": _plain(t),
-                "predicted": _plain(p),
-                "nearest_subject": _plain(ns),
-            }
-            for s, t, p, ns in res.predictions
-        ],
-        "seconds": seconds,
-        "settings": _settings(args, corpus, method),
-    }
-
-
-def _write_json(document: Any) -> None:
-    """The one document on stdout of a ``--json`` run."""
-    json.dump(document, sys.stdout, indent=2)
-    sys.stdout.write("\n")
-
-
-@contextlib.contextmanager
-def _report_to_stderr(json_output: bool) -> Iterator[None]:
-    """With --json the text report goes to stderr, so that stdout holds only the document."""
-    if json_output:
-        with contextlib.redirect_stdout(sys.stderr):
-            yield
-    else:
-        yield
-
-
-def _write_csv(path: str, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
-    """A CSV file with a header row; None is an empty field."""
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows([["" if v is None else v for v in row] for row in rows])
-
-
-PREDICTION_COLUMNS = ("method", "subject", "true", "predicted", "nearest_subject")
 
 
 def _evaluate(
@@ -277,7 +180,7 @@ def _evaluate(
         f"{seconds:.2f} s"
     )
     print("confusion (rows: true action, columns: recognized action):")
-    print(_confusion_text(np.asarray(res.confusion), list(res.classes)))
+    print(confusion_text(np.asarray(res.confusion), list(res.classes)))
     recall = per_class_recall(np.asarray(res.confusion))
     print("recall: " + ", ".join(f"{c} {100 * r:.0f}%" for c, r in zip(res.classes, recall)))
     out.mkdir(parents=True, exist_ok=True)
@@ -292,7 +195,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from .corpus import read_motion
     from .render import render_side_by_side
 
-    _check_outputs(args)
+    check_outputs(args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     info = device_info()
@@ -318,8 +221,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    _check_outputs(args)
-    with tempfile.TemporaryDirectory() as tmp, _report_to_stderr(args.json):
+    check_outputs(args)
+    with tempfile.TemporaryDirectory() as tmp, report_to_stderr(args.json):
         corpus, _ = _load(args.corpus, args, Path(tmp))
         methods = METHODS if args.method == "all" else (args.method,)
         rows = []
@@ -332,85 +235,29 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             if args.method == "all":
                 print()
         if args.predictions:
-            _write_csv(
+            write_csv(
                 args.predictions,
                 PREDICTION_COLUMNS,
-                [(m, *map(_plain, pred)) for m, res, _ in rows for pred in res.predictions],
+                [(m, *map(plain, pred)) for m, res, _ in rows for pred in res.predictions],
             )
             print(f"wrote {args.predictions}")
         if args.method == "all":
-            _summary(args, corpus, rows)
+            print_summary(args, corpus, rows)
     if args.json:
-        documents = [_result_document(res, corpus, args, m, sec) for m, res, sec in rows]
-        _write_json(documents if args.method == "all" else documents[0])
+        documents = [result_document(res, corpus, _settings(args, corpus, m), m, sec) for m, res, sec in rows]
+        write_json(documents if args.method == "all" else documents[0])
     return 0
 
 
-def _summary(
-    args: argparse.Namespace, corpus: Corpus, rows: list[tuple[str, LOSOResult, float]]
-) -> None:
-    """The table of `evaluate --method all`, and its Markdown section with --markdown."""
-    chance = 100 / corpus.shape[1]
-    print(f"{args.corpus}: leave-one-subject-out, chance {chance:.1f}%")
-    print(f"{'method':<24}{'accuracy':>10}{'95% CI':>14}{'queries':>9}{'seconds':>9}")
-    for method, res, sec in rows:
-        lo, hi = accuracy_interval(res)
-        print(
-            f"{method:<24}{100 * res.accuracy:>9.1f}%{100 * lo:>7.1f}-{100 * hi:<5.1f}"
-            f"{len(res.predictions):>9d}{sec:>9.2f}"
-        )
-    if args.markdown:
-        _write_markdown(Path(args.markdown), args, corpus, rows, chance)
-        print(f"wrote {args.markdown}")
-
-
-def _write_markdown(
-    path: Path,
-    args: argparse.Namespace,
-    corpus: Corpus,
-    rows: list[tuple[str, LOSOResult, float]],
-    chance: float,
-) -> None:
-    """The summary of `evaluate --method all` as a Markdown section (docs/results.md)."""
-    classes = list(rows[0][1].classes)
-    cmd = "mocaptensor " + " ".join(shlex.quote(a) for a in args.argv)
-    # links to the confusion PNGs, relative to the Markdown file
-    png_dir = Path(os.path.relpath(Path(args.out).resolve(), path.resolve().parent)).as_posix()
-    head = (
-        f"### {args.corpus}: {corpus.shape[0]} subjects x {corpus.shape[1]} actions, "
-        f"T = {corpus.shape[2]}, {len(rows[0][1].predictions)} queries, chance {chance:.1f}%"
-    )
-    lines = [head, ""]
-    lines += [f"`{cmd}`", ""]
-    lines += [
-        "| method | accuracy | 95% CI (Wilson) | seconds | confusion |",
-        "|---|---|---|---|---|",
-    ]
-    for method, res, sec in rows:
-        lo, hi = accuracy_interval(res)
-        lines.append(
-            f"| {method} | {100 * res.accuracy:.1f}% | {100 * lo:.1f}-{100 * hi:.1f}% | "
-            f"{sec:.1f} | [png]({png_dir}/confusion_{method}.png) |"
-        )
-    lines += ["", "Per-class recall (%):", "", "| method | " + " | ".join(map(str, classes)) + " |"]
-    lines.append("|---|" + "---|" * len(classes))
-    for method, res, _ in rows:
-        rec = per_class_recall(np.asarray(res.confusion))
-        lines.append(f"| {method} | " + " | ".join(f"{100 * r:.0f}" for r in rec) + " |")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write("\n".join(lines) + "\n\n")
-
-
 def cmd_recognize(args: argparse.Namespace) -> int:
-    with _report_to_stderr(args.json):
+    with report_to_stderr(args.json):
         corpus, rows = _recognize(args)
         if args.predictions:
-            _write_csv(args.predictions, ("file", "predicted", "nearest_subject"), rows)
+            write_csv(args.predictions, ("file", "predicted", "nearest_subject"), rows)
             print(f"wrote {args.predictions}")
     if args.json:
-        _write_json({
-            "labels": [_plain(a) for a in corpus.actions],
+        write_json({
+            "labels": [plain(a) for a in corpus.actions],
             "predictions": [
                 {"file": f, "predicted": p, "nearest_subject": s} for f, p, s in rows
             ],
@@ -426,7 +273,7 @@ def _recognize(args: argparse.Namespace) -> tuple[Corpus, list[tuple[str, Any, A
     from .features import features
     from .recognition.estimator import MotionRecognizer
 
-    _check_outputs(args)
+    check_outputs(args)
     with tempfile.TemporaryDirectory() as tmp:
         corpus, _ = _load(args.corpus, args, Path(tmp))
     model = MotionRecognizer(
@@ -450,7 +297,7 @@ def _recognize(args: argparse.Namespace) -> tuple[Corpus, list[tuple[str, Any, A
             )
         r = model.recognize(vec)
         print(f"{f}: action {r.action} (nearest subject {r.subject})")
-        rows.append((str(f), _plain(r.action), _plain(r.subject)))
+        rows.append((str(f), plain(r.action), plain(r.subject)))
     return corpus, rows
 
 
@@ -461,7 +308,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     from .render import render_side_by_side
     from .synthesis import MultilinearMotionModel, synthesize_motions
 
-    _check_outputs(args)
+    check_outputs(args)
     with tempfile.TemporaryDirectory() as tmp:
         corpus, _ = _load(args.corpus, args, Path(tmp))
     keep = [i for i, s in enumerate(corpus.subjects) if s not in set(args.exclude)]
@@ -470,7 +317,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     for name in [args.action, *(args.to or [])]:
         if name not in corpus.actions:
             raise SystemExit(f"mocaptensor: unknown action {name!r} (corpus: {corpus.actions})")
-    rank = None if args.rank is None else [None if r <= 0 else r for r in args.rank]
+    rank = None if args.rank is None else [None if r == 0 else r for r in args.rank]
     model = MultilinearMotionModel(rank=rank, ridge=args.ridge).fit(
         corpus.tensor[keep], people=[corpus.subjects[i] for i in keep], actions=corpus.actions
     )
@@ -645,7 +492,9 @@ def build_parser() -> argparse.ArgumentParser:
     y.add_argument("--action", required=True, help="the corpus action the file shows")
     y.add_argument("--to", nargs="+", help="actions to synthesize (default: all others)")
     y.add_argument("--exclude", nargs="+", default=[], help="corpus subjects to leave out")
-    y.add_argument("--rank", type=int, nargs=3, help="HOSVD ranks r1 r2 r3 (0: numerical)")
+    y.add_argument(
+        "--rank", type=_rank, nargs=3, help="HOSVD ranks r1 r2 r3, each >= 0 (0: numerical)"
+    )
     y.add_argument("--ridge", type=float, default=0.0, help="relative ridge of the signature")
     y.add_argument("--asf", help="ASF skeleton for an AMC file")
     common(y)

@@ -294,7 +294,7 @@ def test_evaluate_all_writes_markdown_with_command_recall_and_interval(tmp_path,
     text = md.read_text()
     assert "`mocaptensor evaluate demo --people 4" in text
     assert "| method | accuracy | 95% CI (Wilson) |" in text and "Per-class recall" in text
-    assert "[png](out/confusion_paper.png)" in text
+    assert "![confusion of paper](out/confusion_paper.png)" in text  # shown inline
     assert text.count("| paper |") == 2 and text.count("| pca |") == 2
     out = capsys.readouterr().out
     assert "recall: happy" in out and "Wilson" in out
@@ -542,3 +542,13 @@ def test_output_paths_are_checked_before_the_work(case, corpus_dir, tmp_path, ca
                               corpus_dir, "--pattern", PATTERN, "--predictions", target)  # fmt: skip
         assert (code, out) == (1, "")
         assert err == f"mocaptensor: --predictions {target}: {message}\n"
+
+
+def test_synthesize_rank_must_be_non_negative(capsys):
+    from mocaptensor.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["synthesize", "x.bvh", "--corpus", "demo", "--action", "normal",
+              "--rank", "-1", "0", "0"])  # fmt: skip
+    assert exc.value.code == 2
+    assert "--rank: expected an int >= 0, got -1" in capsys.readouterr().err
