@@ -62,3 +62,69 @@ def recognizer(D, criterion="relative", path="fast", floor=1e-12, rank_tol=1e-10
         None,
         options.choose(options.PRODUCTS, products, "products"),
     )
+
+
+# Small files of each reader's format, written by the reader tests (hostile cases, fuzz seeds).
+SMALL_BVH = """HIERARCHY
+ROOT Hips
+{
+OFFSET 0 0 0
+CHANNELS 3 Xposition Yposition Zrotation
+JOINT Leg
+{
+OFFSET 3 -2 0
+CHANNELS 1 Xrotation
+End Site
+{
+OFFSET 0 -40 1
+}
+}
+}
+MOTION
+Frames: 2
+Frame Time: 0.5
+1 2 3 4
+5 6 7 8
+"""
+
+SMALL_ASF = """:version 1.10
+:units
+  angle deg
+:root
+   order TX TY TZ RX RY RZ
+   axis XYZ
+   position 0 0 0
+   orientation 0 0 0
+:bonedata
+  begin
+     name upper
+     direction 1 0 0
+     length 2
+     axis 0 0 90  XYZ
+    dof rx ry rz
+  end
+  begin
+     name lower
+     direction 0 -1 0
+     length 3
+     axis 0 0 0 XYZ
+    dof rx
+  end
+:hierarchy
+  begin
+    root upper
+    upper lower
+  end
+"""
+
+SMALL_AMC = """:FULLY-SPECIFIED
+:DEGREES
+1
+root 1 2 3 0 0 0
+upper 0 0 0
+lower 0
+2
+root 1 2 3 0 0 0
+upper 90 0 0
+lower 90
+"""

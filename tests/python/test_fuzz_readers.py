@@ -7,9 +7,10 @@ project) or, without the data, synthetic ones. Mutations come from ``random.Rand
 inputs are a fixed sequence; the time budget (``$MOCAPTENSOR_FUZZ_SECONDS`` per reader, default
 20) only decides how far along it a run gets. Executions and outcomes are printed (``pytest -s``).
 
-An input that ever failed is kept in ``tests/python/hostile/`` (set ``MOCAPTENSOR_FUZZ_KEEP=1`` to
-have a run write its failures there) with its exact outcome in ``hostile/outcomes.txt``, and
-:func:`test_replay_kept_inputs` replays them.
+An input that ever failed is kept as the smallest edit of one of the small files this project
+writes itself (``_helpers.SMALL_*``) that reproduces it, with its exact outcome, in :data:`KEPT`;
+:func:`test_replay_kept_inputs` replays them. (``MOCAPTENSOR_FUZZ_KEEP=1`` writes a run's failing
+inputs into the test's tmp folder and prints where, to be reduced to such an edit.)
 """
 
 import collections
@@ -22,50 +23,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _helpers import SMALL_ASF, SMALL_BVH
 
 from mocaptensor.corpus import data_root
 from mocaptensor.mocap.asfamc import read_amc, read_asf
 from mocaptensor.mocap.bvh import read_bvh
 
-HOSTILE = Path(__file__).parent / "hostile"
 PER_INPUT_SECONDS = 5.0
 
-SYNTHETIC_ASF = """:version 1.10
-:name FUZZ
-:units
-  length 1.0
-  angle deg
-:root
-   order TX TY TZ RX RY RZ
-   axis XYZ
-   position 0 0 0
-   orientation 0 0 0
-:bonedata
-  begin
-     id 1
-     name upper
-     direction 1 0 0
-     length 2
-     axis 0 0 90  XYZ
-    dof rx ry rz
-    limits (-160.0 20.0)
-           (-70.0 70.0)
-           (-60.0 70.0)
-  end
-  begin
-     id 2
-     name lower
-     direction 0 -1 0
-     length 3
-     axis 0 0 0 XYZ
-    dof rx
-  end
-:hierarchy
-  begin
-    root upper
-    upper lower
-  end
-"""
 
 SYNTHETIC_AMC = """:FULLY-SPECIFIED
 :DEGREES
@@ -120,9 +85,9 @@ def _seeds(tmp_path):
     data = data_root() or Path("/nonexistent")
     bvh_files = sorted((data / "bandai_dataset1" / "data").glob("*.bvh"))[:3]
     asf_files = sorted((data / "hdm05_subset").glob("*/*/*.asf"))[:1]
-    seeds = {"bvh": [], "asf": [SYNTHETIC_ASF.encode()], "amc": [SYNTHETIC_AMC.encode()]}
+    seeds = {"bvh": [], "asf": [SMALL_ASF.encode()], "amc": [SYNTHETIC_AMC.encode()]}
     skeleton = tmp_path / "skeleton.asf"
-    skeleton.write_text(SYNTHETIC_ASF)
+    skeleton.write_text(SMALL_ASF)
     for f in bvh_files:
         seeds["bvh"].append(_truncate_bvh(f.read_text("latin-1")).encode("latin-1"))
     if asf_files:
@@ -241,34 +206,34 @@ def test_fuzz_reader(tmp_path, kind):
             failures.append((data, outcome))
     print(f"\nfuzz {kind}: {sum(outcomes.values())} executions, {dict(outcomes)}")
     if failures and os.environ.get("MOCAPTENSOR_FUZZ_KEEP") == "1":
-        for data, _ in failures:
-            name = f"fuzz-{kind}-{hashlib.sha1(data).hexdigest()[:8]}.{kind}"
-            (HOSTILE / name).write_bytes(data)  # then add its outcome to outcomes.txt
+        for data, outcome in failures:
+            kept = tmp_path / f"fuzz-{kind}-{hashlib.sha1(data).hexdigest()[:8]}.{kind}"
+            kept.write_bytes(data)
+            print(f"kept {kept}: {outcome}")
     assert sum(outcomes.values()) > 0
     assert not failures, f"{len(failures)} failing inputs, first: {failures[0][1]}"
 
 
-def _kept():
-    lines = (HOSTILE / "outcomes.txt").read_text(encoding="utf-8").splitlines()
-    return [tuple(line.split("\t", 1)) for line in lines if line and not line.startswith("#")]
+#: (reader, the line edited in its small file, the edited line, the exact outcome after '<file>:').
+#: Found by this fuzzer: the readers before issue 14 accepted each of these (non-finite geometry).
+KEPT = [
+    ("asf", "   orientation 0 0 0", "   orientation 0 1e999 0",
+     "8: non-finite number '1e999' in root orientation"),
+    ("asf", "axis 0 0 90  XYZ", "axis 0 inf 90  XYZ", "14: invalid number 'inf' in axis"),
+    ("asf", "axis 0 0 0 XYZ", "axis 0 0 inf XYZ", "21: invalid number 'inf' in axis"),
+    ("bvh", "OFFSET 3 -2 0", "OFFSET 3 inf 0", "8: invalid number 'inf' in OFFSET of Leg"),
+]  # fmt: skip
 
 
-def test_every_kept_input_has_an_outcome():
-    names = {name for name, _ in _kept()}
-    files = {p.name for p in HOSTILE.iterdir() if p.suffix in (".bvh", ".asf", ".amc")}
-    assert files == names
-
-
-@pytest.mark.parametrize(("name", "expected"), _kept())
-def test_replay_kept_inputs(tmp_path, name, expected):
-    """Each kept input gives its exact outcome: 'parsed' or the message after '<file>:'."""
-    path = HOSTILE / name
+@pytest.mark.parametrize(("kind", "old", "new", "expected"), KEPT)
+def test_replay_kept_inputs(tmp_path, kind, old, new, expected):
+    """Each kept input gives its exact outcome: the message after '<file>:'."""
+    small = {"asf": SMALL_ASF, "bvh": SMALL_BVH}[kind]
+    assert small.count(old) == 1, f"{old!r} must stand once in the small {kind} file"
+    path = tmp_path / f"kept.{kind}"
+    path.write_text(small.replace(old, new))
     skeleton = tmp_path / "skeleton.asf"
-    skeleton.write_text(SYNTHETIC_ASF)
-    reader = _readers(skeleton)[path.suffix[1:]]
-    if expected == "parsed":
-        reader(path)
-        return
+    skeleton.write_text(SMALL_ASF)
     with pytest.raises(ValueError) as info:
-        reader(path)
+        _readers(skeleton)[kind](path)
     assert str(info.value) == f"{path}:{expected}"

@@ -9,74 +9,13 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from _helpers import SMALL_AMC as AMC
+from _helpers import SMALL_ASF as ASF
+from _helpers import SMALL_BVH as BVH
 
 from mocaptensor.mocap import text as mtext
 from mocaptensor.mocap.asfamc import read_amc, read_asf
 from mocaptensor.mocap.bvh import read_bvh
-
-BVH = """HIERARCHY
-ROOT Hips
-{
-OFFSET 0 0 0
-CHANNELS 3 Xposition Yposition Zrotation
-JOINT Leg
-{
-OFFSET 3 -2 0
-CHANNELS 1 Xrotation
-End Site
-{
-OFFSET 0 -40 1
-}
-}
-}
-MOTION
-Frames: 2
-Frame Time: 0.5
-1 2 3 4
-5 6 7 8
-"""
-
-ASF = """:version 1.10
-:units
-  angle deg
-:root
-   order TX TY TZ RX RY RZ
-   axis XYZ
-   position 0 0 0
-   orientation 0 0 0
-:bonedata
-  begin
-     name upper
-     direction 1 0 0
-     length 2
-     axis 0 0 90  XYZ
-    dof rx ry rz
-  end
-  begin
-     name lower
-     direction 0 -1 0
-     length 3
-     axis 0 0 0 XYZ
-    dof rx
-  end
-:hierarchy
-  begin
-    root upper
-    upper lower
-  end
-"""
-
-AMC = """:FULLY-SPECIFIED
-:DEGREES
-1
-root 1 2 3 0 0 0
-upper 0 0 0
-lower 0
-2
-root 1 2 3 0 0 0
-upper 90 0 0
-lower 90
-"""
 
 
 def write(tmp_path, name, text):
