@@ -19,6 +19,14 @@ endif()
 option(MCT_BUILD_TESTS "Build the C tests (ctest)" ${MCT_TOP_LEVEL})
 option(MCT_BUILD_BENCHMARKS "Build the C benchmarks" ${MCT_TOP_LEVEL})
 option(MCT_BUILD_PYTHON "Build the pybind11 extension mocaptensor._core" OFF)
+# AddressSanitizer + UndefinedBehaviorSanitizer on everything built here (scripts/test.sh builds
+# build/c-asan with it; tests/c/*.supp hold the PoCL and LLVM frames it must not report).
+option(MCT_SANITIZE "Build with -fsanitize=address,undefined (the C tests' sanitizer run)" OFF)
+if(MCT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 # The wheel (MCT_BUILD_PYTHON) installs only the extension, never the C library.
 if(MCT_TOP_LEVEL AND NOT MCT_BUILD_PYTHON)
   set(MCT_INSTALL_DEFAULT ON)
@@ -53,8 +61,9 @@ add_custom_command(
   COMMENT "Embedding OpenCL kernel sources")
 
 set(MCT_SOURCES lib/status.c lib/kernels.c lib/context.c lib/tensor.c lib/linalg.c lib/secular.c
-                lib/parallel.c lib/hosvd.c lib/database.c lib/recognize.c lib/recognize_fast.c
-                lib/recognize_batch.c lib/multilinear.c lib/nearest.c lib/loso.c ${MCT_EMBED_C})
+                lib/small_eigen.c lib/parallel.c lib/headroom.c lib/hosvd.c lib/hosvd_host.c
+                lib/database.c lib/recognize.c lib/recognize_fast.c lib/recognize_batch.c
+                lib/recognize_cauchy.c lib/multilinear.c lib/nearest.c lib/loso.c ${MCT_EMBED_C})
 
 # Compiled once, hidden by default: only the declarations marked MCT_API in mocaptensor.h are
 # exported from the shared library. The static library keeps every object's symbols (the

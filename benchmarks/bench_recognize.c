@@ -1,7 +1,8 @@
 /* bench_recognize.c - the fast recognizer: time per query, batches, phases, growth in M*N.
  *
- * Usage: bench_recognize [max_K]. The peers (TensorLy, NumPy) run in
- * benchmarks/bench_recognizer.py, which calls this library through Python in the
+ * Usage: bench_recognize [max_K] [agree], or bench_recognize batch (the batch of 2000 at
+ * M=10 N=3 T=18000 alone, with the secular solves against dlasd4). The peers (TensorLy,
+ * NumPy) run in benchmarks/bench_recognizer.py, which calls this library through Python in the
  * same run; this program gives the C-level breakdown and the cost model:
  *   t(query) ~ a T K  (the pass over D)  +  b K^3  (K candidates' secular-equation SVD
  *              updates, O(K^2) each)  +  c K^4  (K candidates' core products, O(K^3) each)
@@ -10,9 +11,13 @@
  */
 #define _POSIX_C_SOURCE 200809L
 #include "bench_util.h"
+#include "recognize_internal.h" /* mct_rank1_svd_ex and its reference flag */
 
+#include <cblas.h>
+#include <lapacke.h>
 #include <math.h>
 #include <string.h>
+#include <unistd.h>
 
 static uint64_t g_s = 0x12345678abcdefull;
 static double urand(void) { return xorshift(&g_s); }
@@ -107,8 +112,148 @@ static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q
     return best / (double)q;
 }
 
+/* OpenBLAS dgemm 2000^3 on every online core: the machine's peak, measured in the run */
+static double dgemm_peak(void) {
+    size_t m = 2000;
+    double *a = malloc(m * m * sizeof(double)), *c = malloc(m * m * sizeof(double)), best = 1e30;
+    for (size_t k = 0; k < m * m; k++) a[k] = urand();
+    int saved = openblas_get_num_threads();
+    openblas_set_num_threads((int)sysconf(_SC_NPROCESSORS_ONLN));
+    for (int rep = 0; rep < 3; rep++) {
+        double t0 = now();
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)m, (int)m, (int)m, 1.0, a,
+                    (int)m, a, (int)m, 0.0, c, (int)m);
+        double dt = now() - t0;
+        if (dt < best) best = dt;
+    }
+    openblas_set_num_threads(saved);
+    free(a);
+    free(c);
+    return 2.0 * (double)m * m * m / best;
+}
+
+/* The secular solves of one candidate of the downdate route at M=10 N=3 (n = R = 31, the
+ * inverted downdate: relative, rho = inf, values over 3 decades): the vectorized interior
+ * roots (secular.c) against LAPACK's dlasd4 one root at a time, microseconds per problem,
+ * best of 20 x 200 calls; and the largest difference of their values (relative). */
+static void secular_lanes_vs_dlasd4(void) {
+    size_t n = 31;
+    double dd[31], zz[31], q[31], nq = 0, sg[2][31], *v = malloc(n * n * sizeof(double));
+    double *work = malloc(mct_rank1_svd_work(n) * sizeof(double)), us[2];
+    size_t iw[93];
+    for (size_t i = 0; i < n; i++) {
+        q[i] = urand();
+        nq += q[i] * q[i];
+    }
+    for (size_t i = 0; i < n; i++) {
+        dd[i] = pow(10.0, 3.0 * (double)i / (double)(n - 1)); /* s_1 / s_i */
+        zz[i] = q[i] / sqrt(nq) * dd[i];
+    }
+    for (int ref = 0; ref < 2; ref++) {
+        int flags = 1 | (ref ? MCT_RANK1_REFERENCE : 0);
+        double best = 1e30;
+        for (int b = 0; b < 20; b++) {
+            double t0 = now();
+            for (int k = 0; k < 200; k++)
+                mct_rank1_svd_ex(n, dd, zz, INFINITY, flags, sg[ref], v, 1, NULL, work, iw);
+            double dt = (now() - t0) / 200;
+            if (dt < best) best = dt;
+        }
+        us[ref] = best * 1e6;
+    }
+    double mx = 0;
+    for (size_t c = 0; c < n; c++) mx = fmax(mx, fabs(sg[0][c] - sg[1][c]) / sg[1][c]);
+    printf("secular solves (n=31 downdate, one candidate's T mode): vectorized roots %.2f us, "
+           "dlasd4 per root %.2f us per problem, ratio %.2f; values agree to %.1e\n",
+           us[0], us[1], us[0] / us[1], mx);
+    free(v);
+    free(work);
+}
+
+/* The candidates' mode-1 and mode-2 eigenproblems (M x M and N x N Gram matrices, here 10 and
+ * 3): small_eigen.c against LAPACKE_dsyevd, microseconds per problem, best of 20 x 200. */
+static void small_eigen_vs_dsyevd(void) {
+    const size_t sizes[2] = {10, 3};
+    for (int s = 0; s < 2; s++) {
+        size_t n = sizes[s];
+        double b[100], g[100], a[100], w[10], e[10], us[2];
+        for (size_t i = 0; i < n * n; i++) b[i] = urand();
+        for (size_t i = 0; i < n; i++)
+            for (size_t j = 0; j < n; j++) {
+                g[i * n + j] = 5.0;
+                for (size_t k = 0; k < n; k++) g[i * n + j] += b[i * n + k] * b[j * n + k];
+            }
+        for (int lap = 0; lap < 2; lap++) {
+            double best = 1e30;
+            for (int rep = 0; rep < 20; rep++) {
+                double t0 = now();
+                for (int k = 0; k < 200; k++) {
+                    memcpy(a, g, n * n * sizeof(double));
+                    if (lap)
+                        LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)n, a, (lapack_int)n,
+                                       w);
+                    else
+                        mct_small_syev(a, n, w, e);
+                }
+                double dt = (now() - t0) / 200;
+                if (dt < best) best = dt;
+            }
+            us[lap] = best * 1e6;
+        }
+        printf("eigenproblem %zu x %zu (a candidate's mode %d): small_eigen.c %.2f us, "
+               "LAPACKE_dsyevd %.2f us, ratio %.2f\n",
+               n, n, s ? 2 : 1, us[0], us[1], us[0] / us[1]);
+    }
+}
+
+/* A batch of 2000 queries at M=10 N=3 (issue 12, goal 2): queries/s, its phases, the flop it
+ * counts (the pass over T, 2 T r3 per query, and the core products, 2 (r1^2 r2 + r1 r2^2 +
+ * r1 r2 r3) R per candidate; the secular solves and the M x M, N x N eigenproblems are
+ * division- and latency-bound and not counted) against dgemm's peak measured here, and the
+ * pass (a fixed-order sum, so that scores do not depend on the batch: recognize_batch.c)
+ * against OpenBLAS dgemm of the same shape on the same queries. */
+static void batch_table(mct_context *ctx, size_t T, const char *names[4]) {
+    size_t m = 10, n = 3, nq = 2000, K = m * n;
+    double ph[4], peak = dgemm_peak();
+    double tb = per_query(ctx, m, n, T, nq, 3, MCT_PATH_FAST, ph);
+    double r1 = (double)g_rank[0], r2 = (double)g_rank[1], r3 = (double)g_rank[2];
+    double fpass = 2.0 * (double)T * r3 * (double)nq;
+    double fprod = 2 * (r1 * r1 * r2 + r1 * r2 * r2 + r1 * r2 * r3) * (r3 + 1) * (double)(K * nq);
+    double tot = ph[0] + ph[1] + ph[2] + ph[3], batch = tb * (double)nq;
+    printf("batch of %zu queries, M=%zu N=%zu T=%zu: %.1f queries/s (%.3f s); per batch:", nq, m, n,
+           T, 1.0 / tb, batch);
+    for (int p = 0; p < 4; p++) printf(" %s %.1f%%,", names[p], 100 * ph[p] / tot);
+    printf(" (%.3f s of the phases)\n", tot);
+    printf("  flop counted %.3g (pass %.3g, products %.3g): %.2f GFLOP/s, %.2f%% of dgemm 2000^3 "
+           "%.1f GFLOP/s on %ld cores in this run\n",
+           fpass + fprod, fpass, fprod, (fpass + fprod) / batch / 1e9,
+           100 * (fpass + fprod) / batch / peak, peak / 1e9, sysconf(_SC_NPROCESSORS_ONLN));
+    /* the pass's peer: one OpenBLAS dgemm (nq x T) (T x r3) on as many threads */
+    double *d = database(m, n, T, nq), *u = malloc(T * (size_t)r3 * sizeof(double));
+    double *p = malloc(nq * (size_t)r3 * sizeof(double)), best = 1e30;
+    for (size_t k = 0; k < T * (size_t)r3; k++) u[k] = urand();
+    int saved = openblas_get_num_threads();
+    openblas_set_num_threads((int)sysconf(_SC_NPROCESSORS_ONLN));
+    for (int rep = 0; rep < 3; rep++) {
+        double t0 = now();
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)nq, (int)r3, (int)T, 1.0,
+                    d + K * T, (int)T, u, (int)r3, 0.0, p, (int)r3);
+        double dt = now() - t0;
+        if (dt < best) best = dt;
+    }
+    openblas_set_num_threads(saved);
+    printf("  the pass over T (fixed-order sums, with the residual and C0 cq) %.1f ms; OpenBLAS "
+           "dgemm of its product %.1f ms, ratio %.2f; the difference is %.1f%% of the batch\n",
+           ph[0] * 1e3, best * 1e3, ph[0] / best, 100 * (ph[0] - best) / batch);
+    free(d);
+    free(u);
+    free(p);
+    secular_lanes_vs_dlasd4();
+    small_eigen_vs_dsyevd();
+}
+
 /* one query per call and the svd path beside it, at M x N = 10 x 3 and 30 x 5; then a batch
- * of 1000 queries, phase by phase */
+ * of 2000 queries, phase by phase (batch_table) */
 static void per_query_table(mct_context *ctx, size_t T) {
     double ph[4];
     const char *names[4] = {"pass over D", "candidate SVD updates", "core products", "comparison"};
@@ -123,11 +268,7 @@ static void per_query_table(mct_context *ctx, size_t T) {
         printf("M=%zu N=%zu T=%zu svd:  %.3f ms per query (create %.1f ms); fast/svd %.3f\n", m, n,
                T, ts * 1e3, g_create * 1e3, tf / ts);
     }
-    double tb = per_query(ctx, 10, 3, T, 1000, 2, MCT_PATH_FAST, ph);
-    double tot = ph[0] + ph[1] + ph[2] + ph[3];
-    printf("batch of 1000 queries, M=10 N=3 T=%zu: %.1f queries/s; per batch:", T, 1.0 / tb);
-    for (int p = 0; p < 4; p++) printf(" %s %.1f%%,", names[p], 100 * ph[p] / tot);
-    printf(" (%.3f s of %.3f s timed)\n", tot, tb * 1000);
+    batch_table(ctx, T, names);
 }
 
 /* growth in T at K = 30: only the pass over D should grow (a T K) */
@@ -212,13 +353,21 @@ static void growth_in_k(mct_context *ctx, size_t T, size_t maxk) {
 int main(int argc, char **argv) {
     long maxk = 300;
     int agree = argc > 2 && !strcmp(argv[2], "agree");
+    if (argc == 2 && !strcmp(argv[1], "batch")) { /* the batch of 2000 only */
+        const char *names[4] = {"pass over D", "candidate SVD updates", "core products",
+                                "comparison"};
+        mct_context *ctx = bench_context();
+        batch_table(ctx, 18000, names);
+        mct_context_destroy(ctx);
+        return 0;
+    }
     if (argc > 1 &&
         (argc > 3 || (argc == 3 && !agree) || !parse_count(argv[1], 30, 100000, &maxk))) {
         fprintf(stderr,
                 "usage: %s [largest M*N of the growth table, 30..100000; default 300] "
                 "[agree]\n  agree: then fast vs svd path on every cell at that size, "
-                "T = 1200 (got '%s'%s)\n",
-                argv[0], argv[1], argc > 2 ? " ..." : "");
+                "T = 1200; or: %s batch (got '%s'%s)\n",
+                argv[0], argv[0], argv[1], argc > 2 ? " ..." : "");
         return 2;
     }
     mct_context *ctx = bench_context();

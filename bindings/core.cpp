@@ -149,6 +149,7 @@ py::array_t<double> fibre_gram(const darray &x, const py::object &mode, const py
     auto s = tensor_shape(x, "x");
     size_t m = to_mode(mode, s.size(), "mode");
     size_t f = product_except(s, m);
+    checked_mul(f, f, "fibre_gram of x of shape " + shape_str(s));
     ContextPtr c = resolve(context);
     py::array_t<double> out(pyshape({f, f}));
     const double *xp = x.data();

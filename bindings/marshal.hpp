@@ -272,10 +272,18 @@ inline std::vector<size_t> tensor_shape(const darray &x, const char *name) {
     return s;
 }
 
+// a * b, or ValueError naming `what` when it (or its bytes as doubles) does not fit a size_t
+inline size_t checked_mul(size_t a, size_t b, const std::string &what) {
+    if (a != 0 && b > SIZE_MAX / sizeof(double) / a)
+        raise_value(what + ": " + std::to_string(a) + " x " + std::to_string(b) +
+                    " doubles do not fit in memory (size_t overflow)");
+    return a * b;
+}
+
 inline size_t product_except(const std::vector<size_t> &s, size_t mode) {
     size_t p = 1;
     for (size_t k = 0; k < s.size(); k++)
-        if (k != mode) p *= s[k];
+        if (k != mode) p = checked_mul(p, s[k], "shape " + shape_str(s));
     return p;
 }
 

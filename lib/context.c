@@ -186,6 +186,9 @@ mct_status mct_context_create(const mct_context_options *opts, mct_context **out
     ctx->queue = clCreateCommandQueue(ctx->cl, ctx->device, 0, &rc);
     MCT_CHECK(rc != CL_SUCCESS, MCT_ERR_OPENCL, "clCreateCommandQueue: OpenCL error %d (%s)",
               (int)rc, mct_cl_error_name(rc));
+    /* OpenBLAS's first work buffer, while there is room (headroom.c); without room the first
+     * LAPACK call fails with MCT_ERR_NOMEM instead */
+    mct_blas_leave(mct_blas_enter(1));
     *out = ctx;
     ctx->err[0] = '\0';
     return MCT_OK;

@@ -54,7 +54,7 @@ mct_status mct_tucker3_compute(mct_context *ctx, const double *d, size_t m, size
     const size_t shape[3] = {m, n, t};
     mct_tucker3 f = {{0, 0, 0}, NULL, NULL, NULL, NULL};
     mct_hosvd_options ho = mct_hosvd_options_default();
-    ho.method = MCT_FACTOR_SVD;
+    ho.method = MCT_FACTOR_AUTO; /* the SVD route wherever a Gram cannot be trusted (hosvd.c) */
     ho.rank = rank;
     ho.tol = tol;
     MCT_TRY(mct_hosvd_compute(ctx, d, shape, 3, &ho, &h));

@@ -1,31 +1,31 @@
-/* hosvd.c - the N-mode SVD of De Lathauwer, De Moor and Vandewalle (2000).
+/* hosvd.c - the N-mode SVD of De Lathauwer, De Moor and Vandewalle (2000): the API, the
+ * scaling, and the device (OpenCL) route; hosvd_host.c holds the host route.
  *
  * U_n = leading left singular vectors of X_(n); Z = X x_1 U_1^T ... x_N U_N^T.
- * Factor n comes from one of two routes (docs/design.md):
+ * Where it runs: on a CPU device (PoCL) every step runs on the host with OpenBLAS
+ * (hosvd_host.c: the Gram of the smaller side of each unfolding, refined to the SVD's
+ * accuracy, LAPACK's SVD where a Gram cannot be trusted); on other devices (a GPU) the
+ * tensor is uploaded once and each factor comes from one of two routes:
  *  - Gram: G = X_(n) X_(n)^T (an OpenCL kernel, I_n x I_n), then LAPACKE_dsyevd.
  *    Cheap when the unfolding is wide (J_n >> I_n) but it squares the condition
  *    number: sigma_k = sqrt(lambda_k) carries an absolute error of about
  *    eps * sigma_1^2 / sigma_k, so values below ~1e-8 sigma_1 lose all accuracy.
  *  - SVD: LAPACKE_dgesdd on the unfolding itself (copied back from the device),
  *    accurate to about eps * sigma_1 for every value.
- * AUTO takes the Gram route when J_n >= 4 I_n and the SVD route otherwise.
+ *  AUTO takes the Gram route when J_n >= 4 I_n and the SVD route otherwise; the core is a
+ *  chain of mode-product kernels on the device. MCT_HOSVD_ROUTE=host|device overrides the
+ *  choice (tests run both on every device).
+ * Scale: a tensor whose max |x| lies outside 2^-250..2^250 is scaled by a power of two first
+ * (exact), so that no Gram underflows or overflows (a Gram of 1e-200 values is 0); the
+ * singular values and the core are scaled back, and a result past the range of doubles is
+ * MCT_ERR_OVERFLOW, never an inf. A non-finite x is MCT_ERR_INVALID_ARG.
  */
-#include "internal.h"
+#include "hosvd_internal.h"
 
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-struct mct_hosvd {
-    size_t order;
-    size_t shape[MCT_MAX_ORDER];
-    size_t rank[MCT_MAX_ORDER];
-    size_t nsv[MCT_MAX_ORDER];
-    double *factor[MCT_MAX_ORDER]; /* shape[n] x rank[n] */
-    double *sv[MCT_MAX_ORDER];     /* nsv[n] = min(I_n, J_n) values, descending */
-    double *core;                  /* prod(rank) */
-};
 
 mct_hosvd_options mct_hosvd_options_default(void) {
     mct_hosvd_options o = {NULL, 0.0, MCT_FACTOR_AUTO};
@@ -140,15 +140,48 @@ static double *transpose_copy(const double *u, size_t m, size_t k) {
     return t;
 }
 
+/* Every factor and the core through the device (a GPU): the tensor uploaded once, the
+ * factors' products chained on it. */
+static mct_status device_compute(mct_context *ctx, const double *x, size_t n,
+                                 const mct_hosvd_options *o, mct_hosvd *h) {
+    mct_status st = MCT_OK;
+    cl_mem xb = NULL, zb = NULL;
+    double *ft[MCT_MAX_ORDER] = {0};
+    size_t order = h->order;
+    MCT_TRY(mct_buffer(ctx, n * sizeof(double), x, &xb));
+    for (size_t m = 0; m < order; m++) {
+        MCT_TRY(mode_factor(ctx, xb, h->shape, order, m, o, &h->rank[m], &h->factor[m], h->sv[m]));
+        ft[m] = transpose_copy(h->factor[m], h->shape[m], h->rank[m]);
+        MCT_CHECK(!ft[m], MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+    }
+    size_t cs[MCT_MAX_ORDER], csize = 1;
+    memcpy(cs, h->shape, order * sizeof(size_t));
+    MCT_TRY(chain_products(ctx, xb, cs, order, ft, h->rank, &zb));
+    for (size_t m = 0; m < order; m++) csize *= h->rank[m];
+    h->core = malloc(csize * sizeof(double));
+    MCT_CHECK(!h->core, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+    MCT_TRY(mct_read(ctx, zb, csize * sizeof(double), h->core));
+cleanup:
+    for (size_t m = 0; m < MCT_MAX_ORDER; m++) free(ft[m]);
+    if (xb) clReleaseMemObject(xb);
+    if (zb && zb != xb) clReleaseMemObject(zb);
+    return st;
+}
+
+/* Tensors with max |x| in [2^-MCT_SCALE_FREE, 2^MCT_SCALE_FREE] are decomposed as they are; others
+ * are scaled by a power of two first (exact), so that no Gram underflows or overflows, and
+ * the singular values and the core are scaled back. */
+#define MCT_SCALE_FREE 250
+
 mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *shape, size_t order,
                              const mct_hosvd_options *opts, mct_hosvd **out) {
     if (!ctx) return MCT_ERR_INVALID_ARG;
     mct_clear_error(ctx);
     mct_status st = MCT_OK;
     mct_hosvd *h = NULL;
-    cl_mem xb = NULL, zb = NULL;
-    double *ft[MCT_MAX_ORDER] = {0};
+    double *scaled = NULL, amax = 0;
     size_t n;
+    int e2 = 0;
     mct_hosvd_options o = opts ? *opts : mct_hosvd_options_default();
     MCT_CHECK(!out, MCT_ERR_INVALID_ARG, "mct_hosvd_compute: out is NULL");
     *out = NULL;
@@ -158,34 +191,55 @@ mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *sh
               "mct_hosvd_compute: unknown factor method %d", (int)o.method);
     MCT_CHECK(!(o.tol >= 0 && o.tol < 1), MCT_ERR_INVALID_ARG,
               "mct_hosvd_compute: tol %g is not in [0, 1)", o.tol);
+    for (size_t e = 0; e < n; e++) {
+        double v = fabs(x[e]);
+        MCT_CHECK(!(v <= DBL_MAX), MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x[%zu] is not finite",
+                  e);
+        if (v > amax) amax = v;
+    }
+    if (amax > 0) frexp(amax, &e2);
+    if (e2 < -MCT_SCALE_FREE || e2 > MCT_SCALE_FREE) {
+        scaled = malloc(n * sizeof(double));
+        MCT_CHECK(!scaled, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc of %zu doubles failed", n);
+        for (size_t e = 0; e < n; e++) scaled[e] = ldexp(x[e], -e2);
+        x = scaled;
+    } else {
+        e2 = 0;
+    }
     h = calloc(1, sizeof *h);
     MCT_CHECK(!h, MCT_ERR_NOMEM, "mct_hosvd_compute: calloc failed");
     h->order = order;
     memcpy(h->shape, shape, order * sizeof(size_t));
-    MCT_TRY(mct_buffer(ctx, n * sizeof(double), x, &xb));
     for (size_t m = 0; m < order; m++) {
         size_t a, i, b;
         mct_view3(shape, order, m, &a, &i, &b);
         h->nsv[m] = i < a * b ? i : a * b;
         h->sv[m] = malloc(h->nsv[m] * sizeof(double));
         MCT_CHECK(!h->sv[m], MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-        MCT_TRY(mode_factor(ctx, xb, shape, order, m, &o, &h->rank[m], &h->factor[m], h->sv[m]));
-        ft[m] = transpose_copy(h->factor[m], shape[m], h->rank[m]);
-        MCT_CHECK(!ft[m], MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
     }
-    size_t cs[MCT_MAX_ORDER], csize = 1;
-    memcpy(cs, shape, order * sizeof(size_t));
-    MCT_TRY(chain_products(ctx, xb, cs, order, ft, h->rank, &zb));
+    if (mct_hosvd_use_host(ctx))
+        MCT_TRY(mct_hosvd_host(ctx, x, n, &o, h));
+    else
+        MCT_TRY(device_compute(ctx, x, n, &o, h));
+    /* the scale back, exact unless a value leaves the range of doubles: then an error */
+    size_t csize = 1;
     for (size_t m = 0; m < order; m++) csize *= h->rank[m];
-    h->core = malloc(csize * sizeof(double));
-    MCT_CHECK(!h->core, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-    MCT_TRY(mct_read(ctx, zb, csize * sizeof(double), h->core));
+    int finite = 1;
+    for (size_t m = 0; m < order; m++)
+        for (size_t c = 0; c < h->nsv[m]; c++) {
+            h->sv[m][c] = ldexp(h->sv[m][c], e2);
+            finite &= isfinite(h->sv[m][c]);
+        }
+    for (size_t c = 0; c < csize; c++) {
+        h->core[c] = ldexp(h->core[c], e2);
+        finite &= isfinite(h->core[c]);
+    }
+    MCT_CHECK(!finite, MCT_ERR_OVERFLOW,
+              "mct_hosvd_compute: the singular values or the core overflow (max |x| = %g)", amax);
     *out = h;
     h = NULL;
 cleanup:
-    for (size_t m = 0; m < MCT_MAX_ORDER; m++) free(ft[m]);
-    if (xb) clReleaseMemObject(xb);
-    if (zb && zb != xb) clReleaseMemObject(zb);
+    free(scaled);
     mct_hosvd_destroy(h);
     return st;
 }

@@ -88,8 +88,11 @@ mct_status mct_cl_status(cl_int code);
         }                                                                                          \
     } while (0)
 
-/* size helpers: products that report overflow */
+/* size helpers: products that report overflow (status.c). Every size multiplied from a
+ * caller's input goes through one of them before it sizes an allocation or a loop. */
 int mct_mul_overflows(size_t a, size_t b, size_t *out);
+/* *bytes = rows * cols * elem; 1 (and *bytes untouched) when that does not fit a size_t */
+int mct_bytes_overflow(size_t rows, size_t cols, size_t elem, size_t *bytes);
 
 /* ---- kernels.c: programs, kernels, buffers and launches -------------------------------------- */
 
@@ -203,6 +206,29 @@ typedef struct {
     atomic_int failed;
 } mct_loop;
 void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *arg);
+
+/* ---- headroom.c: room for OpenBLAS's work buffers (else OpenBLAS spins for ever) ----------- */
+
+/* OpenBLAS's work buffer per thread inside a call (BUFFER_SIZE + a page on x86-64 builds; a
+ * little over, to be safe), and what else a new thread (not the caller) maps before its first
+ * BLAS call: its
+ * stack (glibc's default, 8 MiB) and its malloc arena (glibc reserves 2 x HEAP_MAX_SIZE =
+ * 128 MiB of address space for it, then trims it to 64 MiB) */
+#define MCT_BLAS_BUFFER_BYTES (((size_t)128 << 20) + ((size_t)64 << 10))
+#define MCT_THREAD_STACK_BYTES (((size_t)8 << 20) + ((size_t)128 << 20))
+/* A region of code in which `granted` threads call OpenBLAS at once. mct_blas_enter(threads)
+ * grants as many of `threads` as the address space has room for (0: not even one); a thread
+ * already inside a region (or a loop's worker) is granted all without a check. Every enter is
+ * paired with mct_blas_leave. */
+typedef struct {
+    unsigned granted, counted;
+} mct_blas_region;
+mct_blas_region mct_blas_enter(unsigned threads);
+void mct_blas_leave(mct_blas_region r);
+/* parallel.c's workers: on = 1 while running a loop's work (counted by the loop's region) */
+void mct_blas_worker(int on);
+/* MCT_ERR_NOMEM with the detail "fn: no room ... for OpenBLAS's work buffer" */
+mct_status mct_blas_nomem(mct_context *ctx, const char *fn);
 
 /* ---- database.c: the M x N x T database and the queries against it --------------------------- */
 

@@ -7,11 +7,15 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* LAPACKE's own allocation failures (its work arrays, its row-major copies) */
+#define LAPACK_NOMEM(info) ((info) == LAPACK_WORK_MEMORY_ERROR || (info) == LAPACK_TRANSPOSE_MEMORY_ERROR)
+
 mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, double *s,
                    double *vt) {
     size_t k = m < n ? m : n;
     double *vt_own = NULL, *copy = NULL, *superb = NULL;
     mct_status st = MCT_OK;
+    mct_blas_region region = {1, 0}; /* not entered yet */
     if (!vt) {
         vt_own = malloc(k * n * sizeof(double));
         MCT_CHECK(!vt_own, MCT_ERR_NOMEM, "mct_svd: malloc(%zu x %zu) failed", k, n);
@@ -21,6 +25,11 @@ mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, d
     copy = malloc(m * n * sizeof(double));
     MCT_CHECK(!copy, MCT_ERR_NOMEM, "mct_svd: malloc(%zu x %zu) failed", m, n);
     memcpy(copy, a, m * n * sizeof(double));
+    region = mct_blas_enter(1);
+    if (!region.granted) {
+        st = mct_blas_nomem(ctx, "mct_svd");
+        goto cleanup;
+    }
     lapack_int info = LAPACKE_dgesdd(LAPACK_ROW_MAJOR, 'S', (lapack_int)m, (lapack_int)n, a,
                                      (lapack_int)n, s, u, (lapack_int)k, vt, (lapack_int)n);
     if (info > 0) { /* divide and conquer did not converge: QR iteration instead */
@@ -29,9 +38,12 @@ mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, d
         info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'S', 'S', (lapack_int)m, (lapack_int)n, copy,
                               (lapack_int)n, s, u, (lapack_int)k, vt, (lapack_int)n, superb);
     }
+    MCT_CHECK(LAPACK_NOMEM(info), MCT_ERR_NOMEM, "LAPACKE_dgesdd/dgesvd(%zu x %zu): its workspace "
+              "could not be allocated", m, n);
     MCT_CHECK(info != 0, MCT_ERR_LAPACK, "LAPACKE_dgesdd/dgesvd(%zu x %zu): info %d", m, n,
               (int)info);
 cleanup:
+    mct_blas_leave(region);
     free(vt_own);
     free(copy);
     free(superb);
@@ -40,8 +52,13 @@ cleanup:
 
 mct_status mct_syev_desc(mct_context *ctx, double *g, size_t n, double *w) {
     mct_status st = MCT_OK;
+    mct_blas_region region = mct_blas_enter(1);
+    if (!region.granted) return mct_blas_nomem(ctx, "mct_syev_desc");
     lapack_int info =
         LAPACKE_dsyevd(LAPACK_ROW_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w);
+    mct_blas_leave(region);
+    MCT_CHECK(LAPACK_NOMEM(info), MCT_ERR_NOMEM,
+              "LAPACKE_dsyevd(%zu x %zu): its workspace could not be allocated", n, n);
     MCT_CHECK(info != 0, MCT_ERR_LAPACK, "LAPACKE_dsyevd(%zu x %zu): info %d", n, n, (int)info);
     /* ascending -> descending: reverse the values and the columns */
     for (size_t c = 0; c < n / 2; c++) {

@@ -177,8 +177,11 @@ MCT_API mct_status mct_fibre_gram(mct_context *ctx, const double *x, const size_
 /* ------------------------------------------------------------------------ */
 
 typedef enum mct_factor_method {
-    MCT_FACTOR_AUTO = 0, /* Gram when the unfolding is wide (J >= 4 I), else SVD */
-    MCT_FACTOR_GRAM = 1, /* eigenvectors of X_(n) X_(n)^T (LAPACKE_dsyevd)      */
+    /* by cost: on a CPU device the Gram of the smaller side of X_(n), refined to
+     * the SVD's accuracy (the SVD where a Gram cannot be trusted); on other
+     * devices the Gram when the unfolding is wide (J >= 4 I), else the SVD */
+    MCT_FACTOR_AUTO = 0,
+    MCT_FACTOR_GRAM = 1, /* eigenvectors of a Gram (LAPACKE_dsyevd), no refinement */
     MCT_FACTOR_SVD = 2   /* thin SVD of X_(n) (LAPACKE_dgesdd)                   */
 } mct_factor_method;
 

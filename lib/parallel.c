@@ -52,6 +52,7 @@ typedef struct {
 
 static void *start(void *p) {
     start_arg *s = p;
+    mct_blas_worker(1); /* counted by the loop's region (headroom.c) */
     s->fn(s->arg, s->tid);
     return NULL;
 }
@@ -76,6 +77,9 @@ static void blas_single(int enter) {
 void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *arg) {
     if (nthreads > MCT_MAX_THREADS) nthreads = MCT_MAX_THREADS;
     if (nthreads > 1) blas_single(1);
+    /* only as many threads as OpenBLAS's work buffers have room for (headroom.c); the ids
+     * beyond run here, like those of threads that could not be created */
+    mct_blas_region room = mct_blas_enter(nthreads);
     pthread_t th[MCT_MAX_THREADS];
     start_arg sa[MCT_MAX_THREADS];
     int made[MCT_MAX_THREADS] = {0};
@@ -83,7 +87,7 @@ void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *
         sa[t].fn = fn;
         sa[t].arg = arg;
         sa[t].tid = t;
-        made[t] = pthread_create(&th[t], NULL, start, &sa[t]) == 0;
+        made[t] = t < room.granted && pthread_create(&th[t], NULL, start, &sa[t]) == 0;
     }
     fn(arg, 0);
     /* a thread that could not be created: its id runs here (the counter shares the work) */
@@ -91,5 +95,6 @@ void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *
         if (!made[t]) fn(arg, t);
     for (unsigned t = 1; t < nthreads; t++)
         if (made[t]) pthread_join(th[t], NULL);
+    mct_blas_leave(room);
     if (nthreads > 1) blas_single(0);
 }

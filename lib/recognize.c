@@ -130,6 +130,16 @@ cleanup:
     return st;
 }
 
+/* 1, or the power of two 2^-e that brings max|x| (2^e <= max < 2^(e+1)) to [1, 2) where max|x|
+ * is outside [2^-200, 2^200]: exact (only exponents change), so results at ordinary scales are
+ * bitwise those of no scaling. */
+static double magnitude_scale(const double *x, size_t n) {
+    double big = 0;
+    for (size_t e = 0; e < n; e++) big = fmax(big, fabs(x[e]));
+    if (big == 0 || (big >= 0x1p-200 && big <= 0x1p200)) return 1.0;
+    return ldexp(1.0, -ilogb(big));
+}
+
 mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
                                  const mct_recognizer_options *opts, mct_recognizer **out) {
     if (!ctx) return MCT_ERR_INVALID_ARG;
@@ -156,6 +166,12 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     r->d = malloc(total * sizeof(double));
     MCT_CHECK(!r->d, MCT_ERR_NOMEM, "mct_recognizer_create: malloc of D failed");
     memcpy(r->d, d, total * sizeof(double));
+    /* The scores are ratios of cores, unchanged by a common scale of D and the queries: work at
+     * max|D| near 1 so that no Gram, product or secular function under- or overflows. */
+    r->scale = magnitude_scale(r->d, total);
+    if (r->scale != 1.0)
+        for (size_t e = 0; e < total; e++) r->d[e] *= r->scale;
+    d = r->d;
 
     mct_tucker3 f;
     MCT_TRY(mct_tucker3_compute(ctx, d, m, n, t, NULL, o.rank_tol > 0 ? o.rank_tol : 0,
@@ -234,11 +250,27 @@ mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, dou
     mct_clear_error(ctx);
     mct_status st = MCT_OK;
     size_t K = r->k, T = r->t;
-    MCT_CHECK(!queries || !scores, MCT_ERR_INVALID_ARG, "mct_recognize: null array");
-    MCT_CHECK(q == 0, MCT_ERR_INVALID_ARG, "mct_recognize: no queries (Q = 0)");
-    for (size_t e = 0; e < q * T; e++)
-        MCT_CHECK(!isfinite(queries[e]), MCT_ERR_INVALID_ARG,
-                  "mct_recognize: queries[%zu, %zu] is not finite", e / T, e % T);
+    double *scaled = NULL;
+    MCT_CHECK(!scores, MCT_ERR_INVALID_ARG, "mct_recognize: scores is NULL");
+    MCT_TRY(mct_check_queries(ctx, queries, q, T, "mct_recognize"));
+    MCT_CHECK(K > SIZE_MAX / q || q * K > SIZE_MAX / sizeof(double), MCT_ERR_OVERFLOW,
+              "mct_recognize: scores (%zu x %zu) overflow", q, K);
+    /* the database's scale (magnitude_scale); a query whose scaled magnitude is past 2^400 has
+     * no meaningful score against this database (its cores would overflow): refused */
+    for (size_t i = 0; i < q; i++) {
+        double big = 0;
+        for (size_t e = 0; e < T; e++) big = fmax(big, fabs(queries[i * T + e]));
+        MCT_CHECK(big * r->scale > 0x1p400, MCT_ERR_INVALID_ARG,
+                  "mct_recognize: queries[%zu] has magnitude %g, 2^%d times the database's; "
+                  "its scores would overflow",
+                  i, big, ilogb(big * r->scale));
+    }
+    if (r->scale != 1.0) {
+        scaled = malloc(q * T * sizeof(double));
+        MCT_CHECK(!scaled, MCT_ERR_NOMEM, "mct_recognize: malloc of the scaled queries failed");
+        for (size_t e = 0; e < q * T; e++) scaled[e] = queries[e] * r->scale;
+        queries = scaled;
+    }
     if (r->o.path == MCT_PATH_LITERAL) {
         for (size_t i = 0; i < q; i++) MCT_TRY(literal_query(r, queries + i * T, scores + i * K));
     } else {
@@ -253,5 +285,6 @@ mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, dou
             best[2 * i + 1] = arg % r->n;
         }
 cleanup:
+    free(scaled);
     return st;
 }

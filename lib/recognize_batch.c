@@ -12,7 +12,7 @@
 #include <string.h>
 #include <time.h>
 
-#include <cblas.h>
+#include <cblas.h> /* OpenBLAS's: openblas_get_num_threads */
 
 static double wall(void) {
     struct timespec ts;
@@ -26,6 +26,17 @@ typedef int (*route_fn)(const mct_recognizer *r, const mct_query_batch *qb, size
 static const route_fn route_factors[MCT_ROUTE_COUNT] = {mct_route_svd, mct_route_bases,
                                                         mct_route_downdate};
 
+/* mct_parallel over at least two workers where OpenBLAS runs more than one thread, so that
+ * parallel.c's guard sets it to one while the loop runs: with a single worker OpenBLAS would
+ * keep its threads, and the small BLAS and LAPACK calls inside would round differently, so a
+ * query's scores would depend on MCT_NUM_THREADS and on the batch (issue 14.4). A worker that
+ * finds no work left returns at once. */
+static void run_loop(size_t items, void (*fn)(void *, unsigned), void *arg) {
+    unsigned n = mct_num_threads(items);
+    if (n < 2 && openblas_get_num_threads() > 1) n = 2;
+    mct_parallel(n, fn, arg);
+}
+
 /* Query q's route: the recognizer's, except for the downdate route's left-over queries. */
 static mct_route query_route(const mct_recognizer *r, const mct_query_batch *qb, size_t q) {
     if (r->route == MCT_ROUTE_DOWNDATE && !qb->ok[q]) return MCT_ROUTE_SVD;
@@ -33,6 +44,86 @@ static mct_route query_route(const mct_recognizer *r, const mct_query_batch *qb,
 }
 
 /* ---- phase 0 --------------------------------------------------------------------------------- */
+
+/* Clones for AVX-512 and AVX2 with FMA (as secular.c's): the pass's loop runs 8 or 4 products
+ * at a time. It calls fma(), which rounds once in every clone (the instruction, or libm's on
+ * the baseline), so every clone gives the same bits, and as accurate as dgemm's. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define MCT_PASS_CLONES                                                                            \
+    __attribute__((target_clones("arch=skylake-avx512", "arch=haswell", "default")))
+#else
+#define MCT_PASS_CLONES
+#endif
+
+/* The host's pass over T for nq queries (nq x T): proj[q, e] = sum_t queries[q, t] u3[t, e]
+ * (T x r3), every entry summed in the order of t, whatever the block, the thread count or the
+ * other queries in the batch, so that a query's scores depend on none of them (issue 14.4:
+ * OpenBLAS's dgemm takes other kernels, which round differently, for other shapes, e.g. its
+ * small-matrix kernel for one query). U3 is copied in chunks of rows (MCT_PASS_CHUNK doubles,
+ * in L1) padded to r3p, a multiple of 32 columns, into buf; then two queries at a time sum 32
+ * columns each in registers (a lone last query computes the same sums). */
+#define MCT_PASS_COLS 32
+#define MCT_PASS_CHUNK 16384
+MCT_PASS_CLONES
+static void pass_block(const double *restrict u3, size_t T, size_t r3,
+                       const double *restrict queries, size_t nq, double *restrict proj,
+                       double *restrict buf) {
+    const size_t W = MCT_PASS_COLS, r3p = (r3 + W - 1) / W * W;
+    size_t tc = MCT_PASS_CHUNK / r3p > 0 ? MCT_PASS_CHUNK / r3p : 1;
+    for (size_t e = 0; e < nq * r3; e++) proj[e] = 0.0;
+    for (size_t t0 = 0; t0 < T; t0 += tc) {
+        size_t t1 = t0 + tc < T ? t0 + tc : T;
+        for (size_t t = t0; t < t1; t++)
+            for (size_t e = 0; e < r3p; e++)
+                buf[(t - t0) * r3p + e] = e < r3 ? u3[t * r3 + e] : 0.0;
+        for (size_t q = 0; q < nq; q += 2) {
+            int two = q + 1 < nq;
+            const double *restrict qa = queries + q * T, *restrict qb = two ? qa + T : qa;
+            for (size_t e0 = 0; e0 < r3p; e0 += W) {
+                double a[MCT_PASS_COLS], b[MCT_PASS_COLS];
+                for (size_t e = 0; e < W; e++) {
+                    a[e] = e0 + e < r3 ? proj[q * r3 + e0 + e] : 0.0;
+                    b[e] = e0 + e < r3 && two ? proj[(q + 1) * r3 + e0 + e] : 0.0;
+                }
+                for (size_t t = t0; t < t1; t++) {
+                    const double xa = qa[t], xb = qb[t], *restrict row = buf + (t - t0) * r3p + e0;
+                    for (size_t e = 0; e < W; e++) {
+                        a[e] = fma(xa, row[e], a[e]);
+                        b[e] = fma(xb, row[e], b[e]);
+                    }
+                }
+                for (size_t e = 0; e < W && e0 + e < r3; e++) {
+                    proj[q * r3 + e0 + e] = a[e];
+                    if (two) proj[(q + 1) * r3 + e0 + e] = b[e];
+                }
+            }
+        }
+    }
+}
+
+/* pass_block over blocks of 16 queries, in parallel */
+typedef struct {
+    const double *u3, *queries;
+    size_t t, r3, nq;
+    double *proj;
+    mct_loop loop;
+} pass_job;
+
+static void pass_worker(void *arg, unsigned tid) {
+    (void)tid;
+    pass_job *j = arg;
+    size_t r3p = (j->r3 + MCT_PASS_COLS - 1) / MCT_PASS_COLS * MCT_PASS_COLS;
+    size_t tc = MCT_PASS_CHUNK / r3p > 0 ? MCT_PASS_CHUNK / r3p : 1;
+    double *buf = malloc(tc * r3p * sizeof(double));
+    if (!buf) atomic_store(&j->loop.failed, 1);
+    while (buf) {
+        size_t q0 = atomic_fetch_add(&j->loop.next, 16);
+        if (q0 >= j->nq) break;
+        size_t n = j->nq - q0 < 16 ? j->nq - q0 : 16;
+        pass_block(j->u3, j->t, j->r3, j->queries + q0 * j->t, n, j->proj + q0 * j->r3, buf);
+    }
+    free(buf);
+}
 
 /* The one pass over length T: for every query, its coordinates in [U3, rho/beta] (cq, R =
  * r3 + 1 entries, cq[r3] = beta), its inner products with the database's fibres in those
@@ -47,8 +138,9 @@ static mct_status project_queries(mct_recognizer *r, const double *queries, mct_
     if (r->o.products == MCT_PRODUCTS_HOST) {
         /* host products: the whole query stays on the host, and PoCL's worker threads
          * stay idle while the candidate loop's threads run */
-        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)nq, (int)r3, (int)T, 1.0,
-                    queries, (int)T, r->u3, (int)r3, 0.0, proj, (int)r3);
+        pass_job pj = {r->u3, queries, T, r3, nq, proj, {0, 0}}; /* no BLAS: no run_loop */
+        mct_parallel(mct_num_threads((nq + 15) / 16), pass_worker, &pj);
+        MCT_CHECK(atomic_load(&pj.loop.failed), MCT_ERR_NOMEM, "mct_recognize: malloc failed");
     } else {
         MCT_TRY(mct_buffer(ctx, nq * T * sizeof(double), queries, &qbuf));
         MCT_TRY(mct_buffer(ctx, nq * r3 * sizeof(double), NULL, &pb));
@@ -251,7 +343,12 @@ static void batch_worker(void *arg, unsigned tid) {
             }
             if (host) {
                 double *t1 = hw, *t2 = t1 + r1 * N * R, *zn = t2 + r1 * r2 * R;
-                j->scores[p] = host_core(r, &c, k, t1, t2, zn);
+                /* the downdate route's mode-3 product by the multipole method past
+                 * MCT_CAUCHY_MIN poles (recognize_cauchy.c), else dense */
+                j->scores[p] = query_route(r, j->qb, q) == MCT_ROUTE_DOWNDATE &&
+                                       c.bc >= mct_cauchy_min_poles()
+                                   ? mct_cauchy_core(r, &c, k, &w, t1, t2, zn)
+                                   : host_core(r, &c, k, t1, t2, zn);
                 tp += wall() - tb;
             }
         }
@@ -357,14 +454,14 @@ static mct_status batch_scores(mct_recognizer *r, const double *queries, size_t 
         MCT_CHECK(!downdate_alloc(r, &qb), MCT_ERR_NOMEM,
                   "mct_recognize: malloc for %zu queries' downdate data failed", nq);
         prep_job pj = {r, &qb, {0, 0}};
-        mct_parallel(mct_num_threads(nq), prep_worker, &pj);
+        run_loop(nq, prep_worker, &pj);
         MCT_CHECK(atomic_load(&pj.loop.failed), MCT_ERR_NOMEM,
                   "mct_recognize: scratch malloc failed");
     }
     /* every candidate's factors (and, with host products, its core and score), in
      * parallel over candidates */
     batch_job job = {r, &qb, P, u1t, u2t, pt, yk, scores, {0, 0}, {0}, {0}};
-    mct_parallel(mct_num_threads((P + 3) / 4), batch_worker, &job);
+    run_loop((P + 3) / 4, batch_worker, &job);
     int failed = atomic_load(&job.loop.failed);
     MCT_CHECK(failed == 2, MCT_ERR_NOMEM, "mct_recognize: scratch malloc failed");
     MCT_CHECK(failed == 1, MCT_ERR_LAPACK,

@@ -339,11 +339,14 @@ static int svd_rank1(size_t n, const double *d, const double *z, double *sigma, 
 
 /* Eigenvectors of the symmetric n x n g (destroyed) as sign-aligned transposed
  * factor rows: ut[a, i] = +-v_a[i] for a < rank, aligned with old (n x rank).
- * Column-major LAPACK on the symmetric g: no transposes, and vector a (ascending
- * order) lands in row a of g. */
+ * Up to 24 rows small_eigen.c (2-3x faster there), else column-major LAPACK on the
+ * symmetric g: no transposes; either way vector a (ascending order) lands in row a of g. */
 static int gram_factor(double *g, size_t n, double *w, const double *old, size_t rank, double *ut) {
-    if (LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w) != 0)
-        return -1;
+    double e[24];
+    int bad = n <= 24
+                  ? mct_small_syev(g, n, w, e)
+                  : LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w);
+    if (bad != 0) return -1;
     for (size_t a = 0; a < rank; a++) {
         const double *v = g + (n - 1 - a) * n; /* the a-th largest */
         double s = 0;

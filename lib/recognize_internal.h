@@ -5,7 +5,8 @@
  *                      and the comparison
  *   recognize_fast.c   the fast routes' setup and every route's per-candidate factors, with
  *                      their sign alignment
- * The calls run one way: recognize.c -> recognize_batch.c -> recognize_fast.c.
+ *   small_eigen.c      the candidates' small symmetric eigenproblems (modes 1 and 2)
+ * The calls run one way: recognize.c -> recognize_batch.c -> recognize_fast.c -> small_eigen.c.
  *
  * Paths and routes (docs/design.md): the literal path decomposes every substituted tensor
  * again; the compressed paths (fast and svd) work in the (r3 + 1)-dimensional coordinates of
@@ -31,6 +32,7 @@ struct mct_recognizer {
     mct_recognizer_options o; /* products never AUTO; path SVD where the bases exceed budget */
     mct_route route;          /* the compressed paths' route (recognize_fast.c chooses) */
     double timing[4];         /* mct_recognizer_timings */
+    double scale;             /* D and every query are multiplied by it (a power of two) */
 
     /* every path: the database's HOSVD and the comparison (recognize.c) */
     size_t r[3];
@@ -96,6 +98,16 @@ typedef struct {
     size_t *iwork;
 } mct_cand_scratch;
 
+/* secular.c: a flag of mct_rank1_svd_ex's `relative` argument (bit 0: relative): every root by
+ * LAPACK's dlasd4 one at a time, instead of the vectorized interior roots (the reference that
+ * tests and benchmarks compare against). */
+#define MCT_RANK1_REFERENCE 2
+
+/* small_eigen.c: the eigenvalues (w, ascending) and eigenvectors (the rows of a, in w's order)
+ * of the symmetric n x n a (destroyed); e: n doubles of scratch. 0, or -1 when the QL
+ * iteration did not converge (30 n steps). */
+int mct_small_syev(double *a, size_t n, double *w, double *e);
+
 /* recognize_fast.c */
 /* For factor column c of the new decomposition (nw: rows x kn), the sign that aligns it with
  * old[:, c] (old: rows x ko). */
@@ -118,6 +130,26 @@ int mct_route_bases(const mct_recognizer *r, const mct_query_batch *qb, size_t q
                     mct_candidate *c, mct_cand_scratch *w);
 int mct_route_downdate(const mct_recognizer *r, const mct_query_batch *qb, size_t q, size_t k,
                        mct_candidate *c, mct_cand_scratch *w);
+
+/* recognize_cauchy.c: the downdate route's mode-3 product by a fast multipole method */
+/* Poles (nr) from which the product runs by it: MCT_CAUCHY_MIN, else the measured default. */
+size_t mct_cauchy_min_poles(void);
+/* How many products the multipole method has done in this process (for the tests). */
+size_t mct_cauchy_products_done(void);
+/* zt (nt x L, row stride ldz) = v at: Z^T for Z = A V^T, with at = A^T (n x L, lda) and v's
+ * rows (ldv) the inverted downdate's vectors for its nt smallest roots s (ascending, s_c in
+ * (d_c, d_c+1)), poles d (n, ascending); vtop the vector of the largest root stop (row n - 1
+ * of v when nt = n). Returns 1: by the multipole method, 0: by one dgemm (the structure is not
+ * there, or a far entry failed its check), -1: a malloc failed (zt not written). */
+int mct_cauchy_product(size_t L, size_t n, size_t nt, const double *at, size_t lda, const double *d,
+                       const double *s, const double *v, size_t ldv, const double *vtop,
+                       double stop, double *zt, size_t ldz);
+/* The host product site for a downdate-route candidate (cand from mct_route_downdate, w its
+ * scratch right after): recognize_batch.c's host_core with the mode-3 product by
+ * mct_cauchy_product, in transposed layout; the same scratch t1 (r1 N R), t2 (r1 r2 R), zn
+ * (r1 r2 r3, here the core transposed). Returns the criterion. */
+double mct_cauchy_core(const mct_recognizer *r, const mct_candidate *cand, size_t k,
+                       const mct_cand_scratch *w, double *t1, double *t2, double *zn);
 
 /* recognize_batch.c */
 /* The criterion between the database's core and a candidate's core zn (r1 x r2 x r3). */

@@ -20,7 +20,7 @@
  * T-mode data matrix is the database's without one fibre (whose SVD is
  * precomputed, giving d) with the query's fibre z appended.
  */
-#include "internal.h"
+#include "recognize_internal.h" /* MCT_RANK1_REFERENCE */
 
 #include <float.h>
 #include <math.h>
@@ -56,13 +56,14 @@ typedef struct {
     double *plus;        /* k x k: d_i + s_j */
     double *x;           /* n x n: the vectors as rows, in the sorted order */
     double *rot;         /* 4 (n - 1): the deflation rotations (p, q, c, s) */
+    double *lane;        /* 13 n: the vectorized interior roots' per-root state (interior_roots) */
     size_t *perm;        /* n: the ascending order of |d| */
     size_t *nd;          /* k: the entries left after deflation */
     size_t *order;       /* n: the descending order of the values */
     unsigned char *defl; /* n flags: deflated entries; shares order's storage (used first) */
 } rank1_ws;
 
-size_t mct_rank1_svd_work(size_t n) { return 7 * n + 3 * n * n + 4 * n; }
+size_t mct_rank1_svd_work(size_t n) { return 7 * n + 3 * n * n + 4 * n + 13 * n; }
 
 static rank1_ws rank1_carve(size_t n, double *work, size_t *iwork) {
     rank1_ws w;
@@ -77,6 +78,7 @@ static rank1_ws rank1_carve(size_t n, double *work, size_t *iwork) {
     w.plus = w.delta + n * n;
     w.x = w.plus + n * n;
     w.rot = w.x + n * n;
+    w.lane = w.rot + 4 * n;
     w.perm = iwork;
     w.nd = w.perm + n;
     w.order = w.nd + n;
@@ -187,12 +189,131 @@ MCT_INLINE void largest_root(size_t k, double rs, rank1_ws *w) {
     }
 }
 
+/* interior_roots' pass over the terms, for every lane l at once (the loop over lanes is
+ * the inner one, and vectorizes): ft, the terms' sum (f - 1/rs); fd = f'; fb, the part of f'
+ * from the terms below the root (the negative denominators); err, the sum of |terms| (the
+ * evaluation's error bound, as dlasd4's). A (k x L): A_i for each lane's origin. */
+MCT_INLINE void secular_terms(size_t k, size_t L, const double *restrict A,
+                              const double *restrict w2, const double *restrict x,
+                              double *restrict ft, double *restrict fd, double *restrict fb,
+                              double *restrict err) {
+    for (size_t l = 0; l < L; l++) ft[l] = fd[l] = fb[l] = err[l] = 0.0;
+    for (size_t i = 0; i < k; i++) {
+        const double *restrict ai = A + i * L;
+        double wi = w2[i];
+        for (size_t l = 0; l < L; l++) {
+            double r = 1.0 / (ai[l] - x[l]), t = wi * r, tr = t * r;
+            ft[l] += t;
+            err[l] += fabs(t);
+            fd[l] += tr;
+            fb[l] += r < 0 ? tr : 0.0;
+        }
+    }
+}
+
+/* The k - 1 interior roots s_j in (d_j, d_{j+1}) of f(s) = 1/rs + sum_i w_i^2 / (d_i^2 - s^2),
+ * all at once: lane j holds root j, and every loop runs over the lanes, so that it
+ * vectorizes (one division per term and lane; no branch in the loops over terms). The
+ * method is LAPACK's (dlaed4/dlasd4) made branch-free: the sign of f at the midpoint of
+ * (d_j^2, d_{j+1}^2) picks the origin o (the nearer pole), x = s^2 - d_o^2 is the unknown,
+ * every denominator is A_i - x with A_i = (d_i - d_o)(d_i + d_o) (no cancellation at the
+ * origin, at most a factor 2 at the other pole), the first guess solves the two-pole model
+ * with the rest frozen at the midpoint, and each step solves Li's "middle way" model
+ * (f and f' matched with one pole on each side) inside a bracket that shrinks with the sign
+ * of f (bisection when the step leaves it). A lane stops where |f| <= eps * (its evaluation's
+ * error bound), as dlasd4 does. Outputs as dlasd4's: lam, delta = d_i - s_j and plus =
+ * d_i + s_j (rows j). Returns the number of lanes that did not converge in 60 steps, which
+ * are marked by lam[j] = -1 (the caller solves those by dlasd4). */
+MCT_INLINE size_t interior_roots(size_t k, double rs, rank1_ws *w) {
+    const size_t L = k - 1;
+    const double *restrict dl = w->dl, eps = DBL_EPSILON, rinv = 1.0 / rs;
+    double *restrict lane = w->lane, *restrict A = w->plus; /* A: k x L, overwritten below */
+    double *restrict x = lane, *restrict lo = x + L, *restrict hi = lo + L, *restrict aj = hi + L;
+    double *restrict aj1 = aj + L, *restrict ft = aj1 + L, *restrict fd = ft + L;
+    double *restrict fb = fd + L, *restrict err = fb + L;
+    double *restrict dor = err + L, *restrict done = dor + L, *restrict w2 = done + L;
+    for (size_t i = 0; i < k; i++) w2[i] = w->wv[i] * w->wv[i];
+    /* the midpoint, from origin j: x = (d_{j+1}^2 - d_j^2) / 2 */
+    for (size_t l = 0; l < L; l++) {
+        x[l] = 0.5 * (dl[l + 1] - dl[l]) * (dl[l + 1] + dl[l]);
+        ft[l] = rinv;
+    }
+    for (size_t i = 0; i < k; i++)
+        for (size_t l = 0; l < L; l++) ft[l] += w2[i] / ((dl[i] - dl[l]) * (dl[i] + dl[l]) - x[l]);
+    /* origin, bracket, and the frozen two-pole model's root c x^2 - a x + b = 0, where c is f
+     * at the midpoint without the two poles' terms */
+    for (size_t l = 0; l < L; l++) {
+        double gap2 = 2.0 * x[l], xm = x[l], wj = w2[l], wj1 = w2[l + 1];
+        int org = ft[l] >= 0; /* the root is nearer d_j */
+        double c = ft[l] + wj / xm - wj1 / (gap2 - xm);
+        dor[l] = org ? dl[l] : dl[l + 1];
+        aj[l] = org ? 0.0 : -gap2;
+        aj1[l] = org ? gap2 : 0.0;
+        lo[l] = org ? 0.0 : xm - gap2;
+        hi[l] = org ? xm : 0.0;
+        double a = c * (aj[l] + aj1[l]) + wj + wj1, b = wj * aj1[l] + wj1 * aj[l];
+        double disc = a * a - 4.0 * b * c;
+        disc = disc > 0 ? disc : 0.0;
+        double q = 0.5 * (a + copysign(sqrt(disc), a));
+        double r1 = q / c, r2 = b / q, mid = 0.5 * (lo[l] + hi[l]);
+        int in1 = r1 > lo[l] && r1 < hi[l], in2 = r2 > lo[l] && r2 < hi[l];
+        x[l] = in1 ? r1 : (in2 ? r2 : mid);
+        done[l] = 0.0;
+    }
+    for (size_t i = 0; i < k; i++)
+        for (size_t l = 0; l < L; l++) A[i * L + l] = (dl[i] - dor[l]) * (dl[i] + dor[l]);
+    size_t left = L;
+    for (int it = 0; it < 60 && left > 0; it++) {
+        secular_terms(k, L, A, w2, x, ft, fd, fb, err);
+        left = 0;
+        for (size_t l = 0; l < L; l++) {
+            double f = rinv + ft[l], xl = x[l], df = fd[l], dp = fb[l], dq = df - dp;
+            double bound = 8.0 * err[l] + rinv + fabs(xl) * df;
+            int conv = done[l] != 0.0 || fabs(f) <= eps * bound;
+            lo[l] = f < 0 ? xl : lo[l];
+            hi[l] = f > 0 ? xl : hi[l];
+            /* middle way: c + Dj^2 fb / (Dj - e) + Dj1^2 (fd - fb) / (Dj1 - e) = 0 */
+            double dj = aj[l] - xl, dj1 = aj1[l] - xl;
+            double c = f - dj * dp - dj1 * dq;
+            double a = f * (dj + dj1) - dj * dj1 * df, b = f * dj * dj1;
+            double disc = a * a - 4.0 * b * c;
+            disc = disc > 0 ? disc : 0.0;
+            double q = 0.5 * (a + copysign(sqrt(disc), a));
+            double x1 = xl + q / c, x2 = xl + b / q, mid = 0.5 * (lo[l] + hi[l]);
+            int in1 = x1 > lo[l] && x1 < hi[l], in2 = x2 > lo[l] && x2 < hi[l];
+            double xn = in1 ? x1 : (in2 ? x2 : mid);
+            /* a step that no longer moves x ends the lane too */
+            conv = conv || xn == xl || f == 0;
+            x[l] = conv ? xl : xn;
+            done[l] = conv ? 1.0 : 0.0;
+            left += !conv;
+        }
+    }
+    /* s_j = d_o + t, t = x / (d_o + sqrt(d_o^2 + x)); delta_i = (d_i - d_o) - t, plus_i =
+     * (d_i + d_o) + t (A is plus's storage: it is not read after this) */
+    for (size_t l = 0; l < L; l++) {
+        double o = dor[l], t = x[l] / (o + sqrt(o * o + x[l]));
+        double *restrict dj = w->delta + l * k, *restrict pj = w->plus + l * k;
+        for (size_t i = 0; i < k; i++) {
+            dj[i] = (dl[i] - o) - t;
+            pj[i] = (dl[i] + o) + t;
+        }
+        w->lam[l] = done[l] != 0.0 ? o + t : -1.0;
+    }
+    return left;
+}
+
 /* The k >= 2 roots of the secular equation 1 + rs sum_i w_i^2 / (d_i^2 - s^2) = 0 (|w| = 1)
- * into lam, with d_i - s_j and d_i + s_j (delta, plus); 0, or j + 1 where dlasd4 failed. */
-MCT_INLINE int secular_roots(size_t k, double rs, int relative, rank1_ws *w) {
+ * into lam, with d_i - s_j and d_i + s_j (delta, plus); 0, or j + 1 where dlasd4 failed.
+ * The interior roots all at once (interior_roots), the largest by dlasd4 or, relative, by
+ * largest_root; reference: every root by dlasd4 (the path before interior_roots, kept to
+ * compare against in tests and benchmarks). */
+MCT_INLINE int secular_roots(size_t k, double rs, int relative, int reference, rank1_ws *w) {
     int ik = (int)k;
-    for (size_t j = 0; j < k; j++) {
+    size_t left = reference ? k - 1 : interior_roots(k, rs, w);
+    for (size_t j = reference || left ? 0 : k - 1; j < k; j++) {
         int jj = (int)j + 1, info = 0;
+        if (j < k - 1 && !reference && w->lam[j] >= 0) continue;
         if (relative && j == k - 1) {
             largest_root(k, rs, w);
             continue;
@@ -302,13 +423,13 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
     rank1_ws w = rank1_carve(n, work, iwork);
     size_t nrot;
     double nw2;
-    size_t k = deflate(n, d, z, relative, &w, &nrot, &nw2);
+    size_t k = deflate(n, d, z, relative & 1, &w, &nrot, &nw2);
     memset(w.x, 0, n * n * sizeof(double));
     /* rho z z^T = rs w w^T with |w| = 1; rho = inf (the downdate of a full-rank matrix, whose
      * smallest value becomes 0) is capped where 1 / rs is below eps^2 / d_max^2, under which it
      * cannot change a finite root (the secular terms sum to at least 1 / d_max^2 there) */
     double rs = rho * nw2;
-    if (relative && k >= 1) {
+    if ((relative & 1) && k >= 1) {
         double dm = w.dl[k - 1], cap = dm * dm / (DBL_EPSILON * DBL_EPSILON);
         if (!(rs <= cap) && cap > 0) rs = cap;
     }
@@ -319,7 +440,7 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
     } else if (k >= 2) {
         double nw = sqrt(nw2);
         for (size_t i = 0; i < k; i++) w.wv[i] /= nw;
-        int info = secular_roots(k, rs, relative, &w);
+        int info = secular_roots(k, rs, relative & 1, relative & MCT_RANK1_REFERENCE, &w);
         if (info != 0) return info;
         secular_vectors(n, k, &w);
     }

@@ -77,3 +77,10 @@ int mct_mul_overflows(size_t a, size_t b, size_t *out) {
     *out = a * b;
     return 0;
 }
+
+int mct_bytes_overflow(size_t rows, size_t cols, size_t elem, size_t *bytes) {
+    size_t n, b;
+    if (mct_mul_overflows(rows, cols, &n) || mct_mul_overflows(n, elem, &b)) return 1;
+    *bytes = b;
+    return 0;
+}

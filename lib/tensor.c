@@ -124,11 +124,15 @@ mct_status mct_dev_inner(mct_context *ctx, const double *a, size_t n, size_t len
                          size_t rows, double *out) {
     mct_status st = MCT_OK;
     cl_mem ab = NULL, ob = NULL;
-    size_t chunk = (16u << 20) / (len ? len : 1);
+    size_t chunk = (16u << 20) / (len ? len : 1), abytes, obytes;
     if (chunk == 0) chunk = 1;
     if (chunk > n) chunk = n;
-    MCT_TRY(mct_buffer(ctx, chunk * len * sizeof(double), NULL, &ab));
-    MCT_TRY(mct_buffer(ctx, chunk * rows * sizeof(double), NULL, &ob));
+    MCT_CHECK(mct_bytes_overflow(chunk, len, sizeof(double), &abytes) ||
+                  mct_bytes_overflow(chunk, rows, sizeof(double), &obytes),
+              MCT_ERR_OVERFLOW, "inner products: %zu x %zu against %zu rows overflow", chunk, len,
+              rows);
+    MCT_TRY(mct_buffer(ctx, abytes, NULL, &ab));
+    MCT_TRY(mct_buffer(ctx, obytes, NULL, &ob));
     for (size_t i = 0; i < n; i += chunk) {
         size_t c = n - i < chunk ? n - i : chunk;
         MCT_TRY(mct_write(ctx, ab, c * len * sizeof(double), a + i * len));
@@ -231,8 +235,11 @@ mct_status mct_multi_mode_dot(mct_context *ctx, const double *x, const size_t *s
         for (size_t g = 0; g < f; g++)
             MCT_CHECK(modes[g] == modes[f], MCT_ERR_INVALID_ARG,
                       "mct_multi_mode_dot: mode %zu appears twice", modes[f]);
-        cs[modes[f]] = rows[f];
         size_t tmp;
+        MCT_CHECK(mct_bytes_overflow(rows[f], cs[modes[f]], sizeof(double), &tmp),
+                  MCT_ERR_OVERFLOW, "mct_multi_mode_dot: factor %zu (%zu x %zu) overflows", f,
+                  rows[f], cs[modes[f]]);
+        cs[modes[f]] = rows[f];
         MCT_CHECK(mct_shape_size(cs, order, &tmp) != MCT_OK, MCT_ERR_OVERFLOW,
                   "mct_multi_mode_dot: result size overflows");
     }

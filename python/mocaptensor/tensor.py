@@ -348,9 +348,15 @@ def hosvd(
         ``sigma > max(I_n, J_n) * eps * sigma_1`` (SVD route) or
         ``sqrt(I_n * eps) * sigma_1`` (Gram route, which cannot resolve less).
     method : {"auto", "gram", "svd"}, optional
-        How each factor is computed: eigenvectors of ``X_(n) X_(n)^T`` ("gram"),
-        thin SVD of ``X_(n)`` ("svd"), or "gram" for wide unfoldings
-        (``J_n >= 4 I_n``) and "svd" otherwise ("auto").
+        How each factor is computed: eigenvectors of a Gram matrix ("gram": the
+        smaller side of ``X_(n)`` on a CPU device, ``X_(n) X_(n)^T`` on others),
+        thin SVD of ``X_(n)`` ("svd"), or by cost ("auto"): on a CPU device the
+        Gram of the smaller side refined to the SVD's accuracy, and the SVD for
+        a mode whose Gram cannot be trusted (values too spread or too close to
+        the rank threshold); on other devices "gram" for wide unfoldings
+        (``J_n >= 4 I_n``) and "svd" otherwise. Every method is correct for
+        tensors of any magnitude (1e-300 to 1e300): the tensor is scaled by a
+        power of two before any Gram is formed.
     context : Context, optional
         Device to use.
 
@@ -366,8 +372,9 @@ def hosvd(
     Raises
     ------
     ValueError
-        For a 0-d, empty or complex ``x``, a rank out of range, a bad ``tol``
-        or ``method``.
+        For a 0-d, empty, complex or non-finite ``x``, a rank out of range, a bad
+        ``tol`` or ``method``, or a result past the range of float64 (singular
+        values of an ``x`` near 1e308).
     """
     x = _real(x, "x")
     rank = _hosvd_rank(rank, x.ndim)

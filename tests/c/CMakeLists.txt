@@ -1,17 +1,28 @@
-set(MCT_C_TESTS context tensor hosvd recognize errors secular multilinear nearest loso)
+set(MCT_C_TESTS context tensor hosvd recognize errors secular multilinear nearest loso sizes
+    recognize_large)
+set(MCT_TEST_ENV "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
+if(MCT_SANITIZE) # the suppressions name PoCL and LLVM frames only (the reasons are in the files)
+  set(MCT_SUPP ${CMAKE_CURRENT_SOURCE_DIR})
+  list(APPEND MCT_TEST_ENV
+       "ASAN_OPTIONS=suppressions=${MCT_SUPP}/asan.supp:detect_leaks=1:abort_on_error=0"
+       "LSAN_OPTIONS=suppressions=${MCT_SUPP}/lsan.supp:print_suppressions=0"
+       "UBSAN_OPTIONS=suppressions=${MCT_SUPP}/ubsan.supp:print_stacktrace=1:halt_on_error=1")
+endif()
 foreach(t ${MCT_C_TESTS})
   add_executable(test_${t} test_${t}.c)
   target_link_libraries(test_${t} PRIVATE mocaptensor_static)
   target_compile_definitions(test_${t} PRIVATE MCT_SOURCE_KERNELS="${PROJECT_SOURCE_DIR}/kernels")
   add_test(NAME c_${t} COMMAND test_${t})
-  set_tests_properties(c_${t} PROPERTIES ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
+  set_tests_properties(c_${t} PROPERTIES ENVIRONMENT "${MCT_TEST_ENV}")
 endforeach()
+# exits 77 (skipped) if the recognizer's product site does not reach the multipole product
+set_tests_properties(c_recognize_large PROPERTIES SKIP_RETURN_CODE 77)
 
 # Error paths leave no leak: the tests that include error paths run under valgrind too, when
 # it is installed: test_errors (tensor, HOSVD, recognizer) and the methods' tests
 # (lib/multilinear.c, nearest.c, loso.c; together about 35 s under valgrind).
 find_program(VALGRIND valgrind)
-if(VALGRIND)
+if(VALGRIND AND NOT MCT_SANITIZE) # valgrind cannot run a sanitized binary
   foreach(t errors multilinear nearest loso)
     add_test(NAME c_${t}_valgrind
              COMMAND ${VALGRIND} --quiet --leak-check=full --errors-for-leak-kinds=definite,indirect
@@ -39,7 +50,7 @@ add_executable(readme_example ${CMAKE_CURRENT_BINARY_DIR}/readme_example.c)
 # The shared library brings its own dependencies; m is for the example's own sin().
 target_link_libraries(readme_example PRIVATE mocaptensor m)
 add_test(NAME c_readme_example COMMAND readme_example)
-set_tests_properties(c_readme_example PROPERTIES ENVIRONMENT "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
+set_tests_properties(c_readme_example PROPERTIES ENVIRONMENT "${MCT_TEST_ENV}")
 
 # The installed library, as its users see it: `cmake --install` of this build into a fresh
 # prefix (test c_install, run once: the fixture mct_installed), then the README example built

@@ -1,4 +1,6 @@
-/* test_hosvd.c - HOSVD invariants, both factor routes, ranks and signs. */
+/* test_hosvd.c - HOSVD invariants, both factor routes (host BLAS and OpenCL), ranks, signs,
+ * and tensors scaled from 1e-300 to 1e300. */
+#define _POSIX_C_SOURCE 200809L /* setenv */
 #include "testutil.h"
 
 #include <float.h>
@@ -185,25 +187,159 @@ static void truncation(mct_context *ctx) {
     free(xh);
 }
 
+/* h of s x equals h of x (the reference, at scale 1) with the singular values and the core
+ * times s: the same ranks, singular values and core to 1e-12 relative, factors to 1e-10 */
+static void scaled_like(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                        mct_factor_method method, double s, const char *name) {
+    size_t total = prod(shape, order);
+    double *xs = malloc(total * sizeof(double));
+    for (size_t e = 0; e < total; e++) xs[e] = x[e] * s;
+    mct_hosvd_options o = mct_hosvd_options_default(), ref = o;
+    o.method = method;
+    ref.method = MCT_FACTOR_SVD;
+    mct_hosvd *h = NULL, *hr = NULL;
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, xs, shape, order, &o, &h));
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, order, &ref, &hr));
+    if (!h || !hr) goto done;
+    size_t r[MCT_MAX_ORDER], rr[MCT_MAX_ORDER];
+    mct_hosvd_ranks(h, r);
+    mct_hosvd_ranks(hr, rr);
+    CHECK(memcmp(r, rr, order * sizeof(size_t)) == 0, "%s at %g: ranks differ (mode 0: %zu vs %zu)",
+          name, s, r[0], rr[0]);
+    if (memcmp(r, rr, order * sizeof(size_t)) != 0) goto done;
+    for (size_t n = 0; n < order; n++) {
+        double a[4096], b[4096];
+        size_t ca, cb, keep = r[n];
+        mct_hosvd_singular_values(h, n, a, &ca);
+        mct_hosvd_singular_values(hr, n, b, &cb);
+        for (size_t c = 0; c < keep; c++) a[c] /= s;
+        CHECK(ca == cb && rel_err(a, b, keep) < 1e-12, "%s at %g: singular values of mode %zu (%.3g)",
+              name, s, n, rel_err(a, b, keep));
+        double *ua = malloc(shape[n] * r[n] * sizeof(double));
+        double *ub = malloc(shape[n] * r[n] * sizeof(double));
+        mct_hosvd_factor(h, n, ua);
+        mct_hosvd_factor(hr, n, ub);
+        CHECK(rel_err(ua, ub, shape[n] * r[n]) < 1e-10, "%s at %g: factor %zu (%.3g)", name, s, n,
+              rel_err(ua, ub, shape[n] * r[n]));
+        free(ua);
+        free(ub);
+    }
+    size_t cs = prod(r, order);
+    double *za = malloc(cs * sizeof(double)), *zb = malloc(cs * sizeof(double));
+    mct_hosvd_core(h, za);
+    mct_hosvd_core(hr, zb);
+    for (size_t c = 0; c < cs; c++) za[c] /= s;
+    CHECK(rel_err(za, zb, cs) < 1e-12, "%s at %g: core (%.3g)", name, s, rel_err(za, zb, cs));
+    free(za);
+    free(zb);
+    double *xh = malloc(total * sizeof(double));
+    CHECK_OK(ctx, mct_hosvd_reconstruct(ctx, h, xh));
+    CHECK(rel_err(xh, xs, total) < 1e-12, "%s at %g: reconstruction (%.3g)", name, s,
+          rel_err(xh, xs, total));
+    free(xh);
+done:
+    mct_hosvd_destroy(h);
+    mct_hosvd_destroy(hr);
+    free(xs);
+}
+
+/* Scales from 1e-300 to 1e300 (issue 14): every method, a random and a low-rank tensor, a
+ * tall T mode as in a database; where the result cannot be represented, an error. */
+static void scales(mct_context *ctx) {
+    const size_t s1[3] = {10, 3, 180}, s2[3] = {7, 5, 40}, s3[3] = {4, 3, 200};
+    double *x1 = rand_array(prod(s1, 3)), *x3 = rand_array(prod(s3, 3));
+    double *x2 = calloc(prod(s2, 3), sizeof(double)); /* multilinear rank (2, 3, 2) */
+    double *g = rand_array(12), *a = rand_array(14), *b = rand_array(15), *c = rand_array(80);
+    for (size_t i = 0; i < 7; i++)
+        for (size_t j = 0; j < 5; j++)
+            for (size_t t = 0; t < 40; t++)
+                for (size_t p = 0; p < 2; p++)
+                    for (size_t q = 0; q < 3; q++)
+                        for (size_t w = 0; w < 2; w++)
+                            x2[(i * 5 + j) * 40 + t] +=
+                                g[(p * 3 + q) * 2 + w] * a[i * 2 + p] * b[j * 3 + q] * c[t * 2 + w];
+    const double sc[] = {1e-300, 1e-200, 1e-150, 1e-20, 1.0, 1e20, 1e150, 1e200, 1e300};
+    const mct_factor_method m[2] = {MCT_FACTOR_AUTO, MCT_FACTOR_SVD};
+    for (size_t k = 0; k < sizeof sc / sizeof sc[0]; k++)
+        for (int q = 0; q < 2; q++) {
+            const char *nm = q ? "svd" : "auto";
+            char buf[64];
+            snprintf(buf, sizeof buf, "scaled 10x3x180/%s", nm);
+            scaled_like(ctx, x1, s1, 3, m[q], sc[k], buf);
+            snprintf(buf, sizeof buf, "scaled rank-(2,3,2) 7x5x40/%s", nm);
+            scaled_like(ctx, x2, s2, 3, m[q], sc[k], buf);
+            snprintf(buf, sizeof buf, "scaled 4x3x200/%s", nm);
+            scaled_like(ctx, x3, s3, 3, m[q], sc[k], buf);
+        }
+    /* method GRAM at every scale: the same ranks and values as at scale 1 (its own accuracy) */
+    mct_hosvd_options og = mct_hosvd_options_default();
+    og.method = MCT_FACTOR_GRAM;
+    mct_hosvd *h1 = NULL;
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x2, s2, 3, &og, &h1));
+    size_t n2 = prod(s2, 3);
+    double *xs = malloc(n2 * sizeof(double));
+    for (size_t k = 0; k < sizeof sc / sizeof sc[0] && h1; k++) {
+        for (size_t e = 0; e < n2; e++) xs[e] = x2[e] * sc[k];
+        mct_hosvd *h = NULL;
+        CHECK_OK(ctx, mct_hosvd_compute(ctx, xs, s2, 3, &og, &h));
+        size_t r[3] = {0}, r1[3];
+        mct_hosvd_ranks(h, r);
+        mct_hosvd_ranks(h1, r1);
+        CHECK(memcmp(r, r1, sizeof r) == 0 && r[0] == 2 && r[1] == 3 && r[2] == 2,
+              "gram at %g: rank (%zu, %zu, %zu), want (2, 3, 2)", sc[k], r[0], r[1], r[2]);
+        double *xh = malloc(n2 * sizeof(double));
+        CHECK_OK(ctx, mct_hosvd_reconstruct(ctx, h, xh));
+        CHECK(rel_err(xh, xs, n2) < 1e-10, "gram at %g: reconstruction %.3g", sc[k],
+              rel_err(xh, xs, n2));
+        free(xh);
+        mct_hosvd_destroy(h);
+    }
+    mct_hosvd_destroy(h1);
+    /* values past the range of doubles: an error, never a silent inf */
+    const size_t s4[3] = {4, 4, 4};
+    double big[64], bad[64];
+    for (size_t e = 0; e < 64; e++) big[e] = bad[e] = 1.5e308;
+    bad[5] = NAN;
+    mct_hosvd *h = NULL;
+    EXPECT(mct_hosvd_compute(ctx, big, s4, 3, NULL, &h), MCT_ERR_OVERFLOW);
+    CHECK(h == NULL, "overflow: no handle");
+    EXPECT(mct_hosvd_compute(ctx, bad, s4, 3, NULL, &h), MCT_ERR_INVALID_ARG);
+    free(xs);
+    free(x1);
+    free(x2);
+    free(x3);
+    free(g);
+    free(a);
+    free(b);
+    free(c);
+}
+
 int main(void) {
     mct_context *ctx = test_context();
-    rng_seed(7);
     const size_t s1[] = {10, 3, 180}, s2[] = {1, 7, 5}, s3[] = {13, 11, 3}, s4[] = {2, 3, 5, 7};
+    const size_t s5[] = {3, 2, 60}, s6[] = {60, 2, 3}, s7[] = {2, 40, 3};
     const mct_factor_method m[3] = {MCT_FACTOR_AUTO, MCT_FACTOR_GRAM, MCT_FACTOR_SVD};
     const char *names[3] = {"auto", "gram", "svd"};
-    for (int k = 0; k < 3; k++) {
-        char buf[64];
-        snprintf(buf, sizeof buf, "10x3x180/%s", names[k]);
-        check(ctx, s1, 3, m[k], buf);
-        snprintf(buf, sizeof buf, "1x7x5/%s", names[k]);
-        check(ctx, s2, 3, m[k], buf);
-        snprintf(buf, sizeof buf, "13x11x3/%s", names[k]);
-        check(ctx, s3, 3, m[k], buf);
-        snprintf(buf, sizeof buf, "2x3x5x7/%s", names[k]);
-        check(ctx, s4, 4, m[k], buf);
+    /* both routes on this device: the host's OpenBLAS (a CPU device's default) and OpenCL */
+    const char *routes[2] = {"host", "device"};
+    for (int rt = 0; rt < 2; rt++) {
+        setenv("MCT_HOSVD_ROUTE", routes[rt], 1);
+        rng_seed(7);
+        for (int k = 0; k < 3; k++) {
+            char buf[96];
+            const size_t *shapes[7] = {s1, s2, s3, s4, s5, s6, s7};
+            const size_t orders[7] = {3, 3, 3, 4, 3, 3, 3};
+            for (int q = 0; q < 7; q++) {
+                snprintf(buf, sizeof buf, "%s: %zux%zux%zu%s/%s", routes[rt], shapes[q][0],
+                         shapes[q][1], shapes[q][2], orders[q] == 4 ? "x7" : "", names[k]);
+                check(ctx, shapes[q], orders[q], m[k], buf);
+            }
+        }
+        routes_agree(ctx);
+        truncation(ctx);
+        scales(ctx);
     }
-    routes_agree(ctx);
-    truncation(ctx);
+    unsetenv("MCT_HOSVD_ROUTE");
     mct_context_destroy(ctx);
     return test_report("test_hosvd");
 }

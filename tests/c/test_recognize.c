@@ -238,14 +238,61 @@ static void blas_threads(int blas0) {
     openblas_set_num_threads(saved);
     CHECK(after == 2, "OpenBLAS threads after a 2-worker recognition: %d, set 2", after);
     double x = entry_rel(e1, e2, nq * K);
-    /* not bitwise: with one worker OpenBLAS keeps its 2 threads, which changes rounding */
-    CHECK(x <= 1e-12 && !memcmp(b1, b2, sizeof b1), "1 vs 2 workers: scores differ by %.3g", x);
+    /* bitwise: a loop with one worker runs on two where OpenBLAS has threads, so that it is
+     * set to one thread either way (recognize_batch.c's run_loop) */
+    CHECK(x == 0 && !memcmp(b1, b2, sizeof b1), "1 vs 2 workers: scores differ by %.3g", x);
     printf("blas threads: OpenBLAS at %d after a 2-worker recognition; 1 vs 2 workers %.2e\n",
            after, x);
     free(d);
     free(q);
     free(e1);
     free(e2);
+}
+
+/* Reproducible scores (issue 14.4): bitwise the same for MCT_NUM_THREADS = 1, 2, 3 and for a
+ * query alone against the same query inside a batch, on both compressed paths (the pass over
+ * T sums in a fixed order, recognize_batch.c; each candidate is one thread's work). OpenBLAS
+ * stays at the 2 threads main() set. */
+static void determinism(void) {
+    size_t m = 10, n = 3, t = 2000, K = m * n, nq = 7;
+    double *d = rand_array(K * t), *q = rand_array(nq * t);
+    for (size_t s = 0; s < t; s++) q[3 * t + s] = d[4 * t + s] + 0.01 * q[3 * t + s];
+    double *ref = malloc(nq * K * sizeof(double)), *e = malloc(nq * K * sizeof(double));
+    size_t b[14];
+    const mct_path paths[3] = {MCT_PATH_FAST, MCT_PATH_SVD, MCT_PATH_FAST};
+    mct_products saved = g_products;
+    for (int p = 0; p < 3; p++) {
+        const char *name = p == 0 ? "fast" : p == 1 ? "svd" : "fast, device products";
+        g_products = p == 2 ? MCT_PRODUCTS_DEVICE : MCT_PRODUCTS_HOST;
+        setenv("MCT_NUM_THREADS", "1", 1);
+        scores(d, m, n, t, q, nq, paths[p], MCT_CRITERION_RELATIVE, ref, b);
+        int threads_same = 1, alone_same = 1;
+        for (int th = 2; th <= 3; th++) {
+            char v[4];
+            snprintf(v, sizeof v, "%d", th);
+            setenv("MCT_NUM_THREADS", v, 1);
+            scores(d, m, n, t, q, nq, paths[p], MCT_CRITERION_RELATIVE, e, b);
+            threads_same &= memcmp(e, ref, nq * K * sizeof(double)) == 0;
+            CHECK(threads_same, "%s path: %d threads vs 1 differ by %.3g", name, th,
+                  entry_rel(e, ref, nq * K));
+        }
+        setenv("MCT_NUM_THREADS", "2", 1);
+        for (size_t j = 0; j < nq; j++) {
+            scores(d, m, n, t, q + j * t, 1, paths[p], MCT_CRITERION_RELATIVE, e, b);
+            alone_same &= memcmp(e, ref + j * K, K * sizeof(double)) == 0;
+            CHECK(alone_same, "%s path: query %zu alone vs in the batch differ by %.3g", name, j,
+                  entry_rel(e, ref + j * K, K));
+        }
+        printf("determinism %s path 10x3x2000, %zu queries: 1/2/3 threads %s, alone vs batch %s\n",
+               name, nq, threads_same ? "bitwise equal" : "DIFFER",
+               alone_same ? "bitwise equal" : "DIFFER");
+    }
+    unsetenv("MCT_NUM_THREADS");
+    g_products = saved;
+    free(d);
+    free(q);
+    free(ref);
+    free(e);
 }
 
 int main(void) {
@@ -271,6 +318,7 @@ int main(void) {
     loso();
     routes();
     blas_threads(blas0);
+    determinism();
     mct_context_destroy(ctx);
     return test_report("test_recognize");
 }

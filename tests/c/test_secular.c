@@ -15,10 +15,15 @@
  * ((n + p) x n) and Q_{-0} Q without its row 0 = l^T, the values and vectors of
  * B B^T = diag(s) (I - l l^T) diag(s) against dgesvd of B, the residual, the
  * orthogonality, |B^T x_c| / w_c - 1 (relative accuracy, graded spectra to 12
- * decades), and the exact zero when p = 0 (u0 = 0, rho = infinity). */
-#include "../../lib/internal.h"
+ * decades), and the exact zero when p = 0 (u0 = 0, rho = infinity).
+ *
+ * The vectorized interior roots (the default) against LAPACK's dlasd4 root by root
+ * (MCT_RANK1_REFERENCE) on the same problems: values to 8 eps, vectors to 1e-12. And the
+ * small symmetric eigensolver (small_eigen.c) against dsyevd. */
+#include "../../lib/recognize_internal.h" /* MCT_RANK1_REFERENCE */
 #include "testutil.h"
 
+#include <float.h>
 #include <lapacke.h>
 
 static void check_case(const char *name, size_t n, const double *d, const double *z,
@@ -264,8 +269,137 @@ static void downdate_cases(void) {
     }
 }
 
+/* The vectorized interior roots (the default) against LAPACK's dlasd4 one root at a time
+ * (MCT_RANK1_REFERENCE), on the same problems: every singular value to 8 eps of itself, and
+ * the vectors to 1e-12; random, graded (12 decades, in d and in z), clustered (gaps of 1e-9
+ * relative) and tiny-z problems, as updates and as relative downdates (rho finite, and
+ * infinite as the recognizer's full-rank downdate). */
+static void lanes_vs_dlasd4(void) {
+    const size_t sizes[] = {2, 3, 4, 9, 31, 64, 151};
+    double worst_v = 0, worst_x = 0;
+    for (size_t a = 0; a < sizeof sizes / sizeof sizes[0]; a++)
+        for (int kind = 0; kind < 4; kind++)
+            for (int mode = 0; mode < 3; mode++) {
+                size_t n = sizes[a];
+                double *d = malloc(n * sizeof(double)), *z = rand_array(n);
+                double *s0 = malloc(n * sizeof(double)), *s1 = malloc(n * sizeof(double));
+                double *v0 = malloc(n * n * sizeof(double)), *v1 = malloc(n * n * sizeof(double));
+                double *work = malloc(mct_rank1_svd_work(n) * sizeof(double));
+                size_t *iwork = malloc(3 * n * sizeof(size_t));
+                for (size_t i = 0; i < n; i++) {
+                    double u = fabs(rng_uniform());
+                    d[i] = kind == 0   ? 0.1 + 3.0 * u
+                           : kind == 1 ? pow(10.0, -12.0 * (double)i / (double)(n - 1))
+                           : kind == 2 ? 1.0 + (double)(i / 2) + 1e-9 * (double)(i % 2)
+                                       : 1.0 + (double)i;
+                    if (kind == 1) z[i] *= pow(10.0, -12.0 * (double)((i * 7) % n) / (double)n);
+                    if (kind == 3 && i % 3 == 1) z[i] *= 1e-13;
+                }
+                if (mode == 0 && kind != 1) d[n - 1] = 0.0; /* the recognizer's zero-padded value */
+                if (mode > 0) /* relative: the inverted downdate, d >= 1 */
+                    for (size_t i = 0; i < n; i++) d[i] = 1.0 / (d[i] > 0 ? d[i] : 1.0);
+                double rho = mode == 0 ? 1.0 : mode == 1 ? 4.0 : INFINITY;
+                int rel = mode > 0;
+                int i0 = mct_rank1_svd_ex(n, d, z, rho, rel, s0, v0, 1, NULL, work, iwork);
+                int i1 = mct_rank1_svd_ex(n, d, z, rho, rel | MCT_RANK1_REFERENCE, s1, v1, 1, NULL,
+                                          work, iwork);
+                CHECK(i0 == 0 && i1 == 0, "n=%zu kind %d mode %d: info %d, %d", n, kind, mode, i0,
+                      i1);
+                double ev = 0, ex = 0;
+                for (size_t c = 0; c < n; c++) {
+                    double den = s1[c] > 0 ? s1[c] : 1.0;
+                    ev = fmax(ev, fabs(s0[c] - s1[c]) / den);
+                }
+                for (size_t e = 0; e < n * n; e++) ex = fmax(ex, fabs(v0[e] - v1[e]));
+                CHECK(ev <= 8 * DBL_EPSILON, "n=%zu kind %d mode %d: values differ by %.3g", n,
+                      kind, mode, ev);
+                CHECK(ex <= 1e-12, "n=%zu kind %d mode %d: vectors differ by %.3g", n, kind, mode,
+                      ex);
+                worst_v = fmax(worst_v, ev);
+                worst_x = fmax(worst_x, ex);
+                free(d);
+                free(z);
+                free(s0);
+                free(s1);
+                free(v0);
+                free(v1);
+                free(work);
+                free(iwork);
+            }
+    printf("vectorized roots vs dlasd4: values within %.2g (relative), vectors within %.2g\n",
+           worst_v, worst_x);
+}
+
+/* small_eigen.c (the fast routes' M x M and N x N eigenproblems) against LAPACK's dsyevd:
+ * eigenvalues ascending and within 1e-13 ||A|| of dsyevd's, residual A v - w v and the
+ * vectors' orthogonality within 1e-13 n; random, graded (8 decades), repeated eigenvalues
+ * (I + a rank-one), diagonal and zero matrices. */
+static void small_eigen(void) {
+    const size_t sizes[] = {1, 2, 3, 5, 10, 17, 24};
+    double worst = 0;
+    for (size_t a = 0; a < sizeof sizes / sizeof sizes[0]; a++)
+        for (int kind = 0; kind < 5; kind++) {
+            size_t n = sizes[a];
+            double *b = rand_array(n * n), *g = malloc(n * n * sizeof(double));
+            double *v = malloc(n * n * sizeof(double)), *l = malloc(n * n * sizeof(double));
+            double *w = malloc(n * sizeof(double)), *wl = malloc(n * sizeof(double));
+            double *e = malloc(n * sizeof(double)), nrm = 0;
+            for (size_t i = 0; i < n; i++)
+                for (size_t j = 0; j < n; j++) {
+                    double x = 0;
+                    for (size_t k = 0; k < n; k++)
+                        x += b[i * n + k] * b[j * n + k] *
+                             (kind == 1 ? pow(10.0, -8.0 * (double)k / (double)n) : 1.0);
+                    if (kind == 2) x = (i == j) + b[i] * b[j];
+                    if (kind == 3) x = i == j ? (double)(i % 3) : 0.0;
+                    if (kind == 4) x = 0.0;
+                    g[i * n + j] = x;
+                }
+            for (size_t i = 0; i < n * n; i++) nrm = fmax(nrm, fabs(g[i]));
+            memcpy(v, g, n * n * sizeof(double));
+            memcpy(l, g, n * n * sizeof(double));
+            int info = mct_small_syev(v, n, w, e);
+            CHECK(info == 0, "small_syev n=%zu kind %d: info %d", n, kind, info);
+            CHECK(LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)n, l, (lapack_int)n, wl) ==
+                      0,
+                  "dsyevd n=%zu", n);
+            double ev = 0, res = 0, orth = 0, scale = nrm > 0 ? nrm : 1.0;
+            for (size_t c = 0; c < n; c++) {
+                ev = fmax(ev, fabs(w[c] - wl[c]) / scale);
+                if (c) CHECK(w[c] >= w[c - 1], "small_syev n=%zu kind %d: not ascending", n, kind);
+                for (size_t i = 0; i < n; i++) {
+                    double t = -w[c] * v[c * n + i];
+                    for (size_t j = 0; j < n; j++) t += g[i * n + j] * v[c * n + j];
+                    res = fmax(res, fabs(t) / scale);
+                }
+                for (size_t c2 = 0; c2 < n; c2++) {
+                    double o = -(double)(c == c2);
+                    for (size_t i = 0; i < n; i++) o += v[c * n + i] * v[c2 * n + i];
+                    orth = fmax(orth, fabs(o));
+                }
+            }
+            double tol = 1e-13 * (double)(n < 10 ? 10 : n);
+            CHECK(ev <= 1e-13, "small_syev n=%zu kind %d: values vs dsyevd %.3g", n, kind, ev);
+            CHECK(res <= tol, "small_syev n=%zu kind %d: residual %.3g", n, kind, res);
+            CHECK(orth <= tol, "small_syev n=%zu kind %d: orthogonality %.3g", n, kind, orth);
+            worst = fmax(worst, fmax(ev, fmax(res, orth)));
+            free(b);
+            free(g);
+            free(v);
+            free(l);
+            free(w);
+            free(wl);
+            free(e);
+        }
+    printf("small symmetric eigenproblems vs dsyevd: worst of values, residual, orthogonality "
+           "%.2g\n",
+           worst);
+}
+
 int main(void) {
     rng_seed(7);
+    lanes_vs_dlasd4();
+    small_eigen();
     const size_t sizes[] = {1, 2, 3, 5, 17, 64, 151};
     char name[96];
     for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
