@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .features import FeatureSpec, feature_matrix, feature_names
+from .features import FeatureSpec, feature_channels, feature_matrix, feature_names
+from .limits import SizeLimitError, check_bytes, corpus_bytes
 from .mocap.asfamc import read_amc, read_asf
 from .mocap.bvh import read_bvh
 from .mocap.c3d import _check_same_markers, read_c3d
@@ -89,6 +90,11 @@ class Corpus:
     take_subjects, take_actions : ndarray of int, shape (K,)
         Indices into `subjects` and `actions`.
     take_paths : list of str, length K
+    take_asf : list of str or None, length K
+        The ASF skeleton of each AMC take (None for other files); empty when not known.
+    skipped : list of (str, str)
+        ``(path, reason)`` of every file left out by ``load_corpus(..., skip_bad=True)``, in
+        path order; empty otherwise.
     """
 
     tensor: np.ndarray
@@ -102,6 +108,8 @@ class Corpus:
     take_subjects: np.ndarray
     take_actions: np.ndarray
     take_paths: list[str]
+    take_asf: list[str | None] = dataclasses.field(default_factory=list)
+    skipped: list[tuple[str, str]] = dataclasses.field(default_factory=list)
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -261,6 +269,7 @@ def load_corpus(
     actions: Sequence[str] | None = None,
     asf: str | None = None,
     frame_rate: float = 120.0,
+    skip_bad: bool = False,
 ) -> Corpus:
     """Build a corpus from a folder of BVH, ASF/AMC or C3D files.
 
@@ -291,6 +300,12 @@ def load_corpus(
         pattern's fields, e.g. ``"HDM_{subject}.asf"``.
     frame_rate : float
         Frames per second of AMC files.
+    skip_bad : bool
+        False (default): the first bad file (unreadable, malformed, or with other channels or
+        markers than the first good one) raises its ValueError. True: such files are left out
+        and listed in ``Corpus.skipped`` with the reason; the subjects and actions (unless
+        given) are those of the good files; a cell left with no take, or no good file at all,
+        is still an error.
 
     Returns
     -------
@@ -302,7 +317,10 @@ def load_corpus(
     ValueError
         No matching file, a (subject, action) cell with no take (named), takes with different
         channels, C3D takes with different markers (the two files and the first differing
-        marker), or a malformed file (file and line).
+        marker), or a malformed file (file and line). ``mocaptensor.limits.SizeLimitError`` (a
+        ValueError stating the estimate) when the features and a recognizer on them would need
+        more memory than is available (checked after the first file is read, before any feature
+        is computed).
     """
     folder = Path(folder)
     if (pattern is None) == (index_csv is None):
@@ -323,40 +341,54 @@ def load_corpus(
         (e for e in entries if e["subject"] in s_index and e["action"] in a_index),
         key=lambda e: str(e["path"]),
     )
-    cells: dict[tuple[int, int], list[int]] = {}
-    for k, e in enumerate(entries):
-        cells.setdefault((s_index[e["subject"]], a_index[e["action"]]), []).append(k)
-    missing = [
-        f"({s!r}, {a!r})"
-        for s in subject_list
-        for a in action_list
-        if (s_index[s], a_index[a]) not in cells
-    ]
-    if missing:
-        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
-        raise ValueError(f"{folder}: no take for (subject, action) {', '.join(missing[:5])}{more}")
+    if not skip_bad:  # an empty cell before any file is read (with skip_bad: after)
+        _cells(entries, s_index, a_index, folder)
 
     skeletons: dict = {}
-    vectors = []
+    vectors: list[np.ndarray] = []
+    kept: list[dict] = []
+    skipped: list[tuple[str, str]] = []
     names: list[str] | None = None
+    first: object = None  # the path of the first good take
     reference = None
     markers: tuple[str, list[str]] | None = None  # the first C3D take's path and marker labels
     for e in entries:
-        motion = _read_motion(e["path"], e.get("asf"), frame_rate, skeletons)
-        if Path(e["path"]).suffix.lower() == ".c3d":
-            markers = markers or (str(e["path"]), motion.skeleton.joint_names)
-            _check_same_markers(str(e["path"]), motion.skeleton.joint_names, *markers)
-        if spec.phase == "xcorr" and reference is None:
-            reference = feature_matrix(motion, dataclasses.replace(spec, phase=None))
-        these = feature_names(motion, spec)
-        if names is None:
-            names = these
-        elif these != names:
-            raise ValueError(
-                f"{e['path']}: its features ({len(these)}) differ from those of "
-                f"{entries[0]['path']} ({len(names)}): channels do not match"
-            )
-        vectors.append(feature_matrix(motion, spec, reference).ravel())
+        try:
+            motion = _read_motion(e["path"], e.get("asf"), frame_rate, skeletons)
+            if Path(e["path"]).suffix.lower() == ".c3d":
+                markers = markers or (str(e["path"]), motion.skeleton.joint_names)
+                _check_same_markers(str(e["path"]), motion.skeleton.joint_names, *markers)
+            if names is None:  # before the first feature vector: would the corpus fit?
+                _check_size(folder, motion, spec, len(entries), (len(s_index), len(a_index)))
+            these = feature_names(motion, spec)
+            if names is None:
+                names, first = these, e["path"]
+            elif these != names:
+                raise ValueError(
+                    f"{e['path']}: its features ({len(these)}) differ from those of "
+                    f"{first} ({len(names)}): channels do not match"
+                )
+            if spec.phase == "xcorr" and reference is None:
+                reference = feature_matrix(motion, dataclasses.replace(spec, phase=None))
+            vector = feature_matrix(motion, spec, reference).ravel()
+        except (ValueError, OSError) as err:
+            if not skip_bad or isinstance(err, SizeLimitError):
+                raise
+            skipped.append((str(e["path"]), _reason(err)))
+            continue
+        vectors.append(vector)
+        kept.append(e)
+    if skipped:
+        if not kept:
+            raise ValueError(f"{folder}: all {len(entries)} files are bad; the first: "
+                             f"{skipped[0][1]}")  # fmt: skip
+        entries = kept  # subjects and actions not asked for: those of the good files
+        subject_list = _order(subjects, [e["subject"] for e in entries], "subjects")
+        action_list = _order(actions, [e["action"] for e in entries], "actions")
+        s_index = {s: i for i, s in enumerate(subject_list)}
+        a_index = {a: i for i, a in enumerate(action_list)}
+    note = f" after skipping {len(skipped)} bad file(s), the first: {skipped[0][1]}" if skipped else ""
+    cells = _cells(entries, s_index, a_index, folder, note)
     take_vectors = np.ascontiguousarray(np.stack(vectors))
     m, n, t = len(subject_list), len(action_list), take_vectors.shape[1]
     tensor = np.empty((m, n, t))
@@ -378,7 +410,45 @@ def load_corpus(
         take_subjects=np.array([s_index[e["subject"]] for e in entries], dtype=np.intp),
         take_actions=np.array([a_index[e["action"]] for e in entries], dtype=np.intp),
         take_paths=[str(e["path"]) for e in entries],
+        take_asf=[str(e["asf"]) if e.get("asf") else None for e in entries],
+        skipped=skipped,
     )
+
+
+def _cells(
+    entries: list[dict], s_index: dict[str, int], a_index: dict[str, int], folder: Path,
+    note: str = "",
+) -> dict[tuple[int, int], list[int]]:
+    """(subject, action) -> the indices of its entries; ValueError naming the empty cells."""
+    cells: dict[tuple[int, int], list[int]] = {}
+    for k, e in enumerate(entries):
+        cells.setdefault((s_index[e["subject"]], a_index[e["action"]]), []).append(k)
+    missing = [f"({s!r}, {a!r})" for s, i in s_index.items() for a, j in a_index.items()
+               if (i, j) not in cells]  # fmt: skip
+    if missing:
+        more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+        raise ValueError(
+            f"{folder}: no take for (subject, action) {', '.join(missing[:5])}{more}{note}"
+        )
+    return cells
+
+
+def _reason(err: Exception) -> str:
+    """One line saying why a file is bad (its ValueError, or an OSError's file and reason)."""
+    if isinstance(err, OSError) and err.filename:
+        return f"{err.filename}: {err.strerror}"
+    return str(err)
+
+
+def _check_size(
+    folder: Path, motion: Motion, spec: FeatureSpec, n_takes: int, cells: tuple[int, int]
+) -> None:
+    """SizeLimitError when the corpus's features and a recognizer on them would not fit."""
+    channels = len(feature_channels(motion, spec))
+    rows = spec.n_frames if spec.summary is None else (2 if spec.summary == "stats" else 3)
+    need = corpus_bytes(n_takes, cells, rows, channels, spec.n_frames)
+    what = f"{folder}: {n_takes} takes of {spec.n_frames} frames x {channels} channels"
+    check_bytes(what, need, f" for T = {rows * channels} features a take")
 
 
 def _default_root(root: str | os.PathLike | None, name: str) -> Path:

@@ -1,6 +1,9 @@
 """Synthetic gait corpus, corpus loaders (folders, CSV, HDM05, Bandai) and rendering."""
 
 import csv
+import re
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -114,6 +117,52 @@ def test_several_takes_mean_and_first(tmp_path):
     np.testing.assert_allclose(first.tensor[0, 0], a, atol=1e-12)
     assert len(mean.cell_takes[0][0]) == 2 and len(first.cell_takes[0][0]) == 1
     assert mean.n_takes == first.n_takes == 8
+
+
+def _corpus_with_bad_files(folder):
+    """2 people x 2 actions, 2 takes a cell, and 3 bad takes (one in two cells, a file of
+    other channels) beside the good ones."""
+    for k, seed in enumerate((2, 9)):
+        for person, emotion, motion in synthesize_gait_corpus(2, ("normal", "sad"), seed=seed):
+            write_bvh(folder / f"{person}_{emotion}_{k:03d}.bvh", motion)
+    (folder / "person01_normal_007.bvh").write_text("HIERARCHY\nROOT hips\n")
+    (folder / "person02_sad_008.bvh").write_bytes(b"\x00\xff" * 10)
+    text = (folder / "person02_normal_000.bvh").read_text()  # a joint renamed: other channels
+    (folder / "person02_normal_009.bvh").write_text(re.sub(r"JOINT (\S+)", "JOINT other", text, count=1))
+    return "{subject}_{action}_{take}.bvh"
+
+
+def test_skip_bad_lists_every_bad_file_and_goes_on(tmp_path):
+    pattern = _corpus_with_bad_files(tmp_path)
+    spec = FeatureSpec(n_frames=16)
+    with pytest.raises(ValueError, match=r"person01_normal_007\.bvh"):  # the first, by path
+        load_corpus(tmp_path, pattern=pattern, spec=spec)
+    corpus = load_corpus(tmp_path, pattern=pattern, spec=spec, skip_bad=True)
+    names = [Path(p).name for p, _ in corpus.skipped]
+    assert names == ["person01_normal_007.bvh", "person02_normal_009.bvh",
+                     "person02_sad_008.bvh"]  # fmt: skip
+    for path, reason in corpus.skipped:
+        assert reason and "\n" not in reason and Path(path).name in reason, reason
+    assert corpus.n_takes == 8 and corpus.shape[:2] == (2, 2)
+    (tmp_path / "good").mkdir()
+    for f in tmp_path.glob("*_00[01].bvh"):
+        shutil.copy(f, tmp_path / "good")
+    good = load_corpus(tmp_path / "good", pattern=pattern, spec=spec)
+    np.testing.assert_array_equal(corpus.tensor, good.tensor)
+    assert good.skipped == []
+
+
+def test_skip_bad_still_refuses_an_empty_cell(tmp_path):
+    pattern = _corpus_with_bad_files(tmp_path)
+    for k in (0, 1):
+        (tmp_path / f"person01_sad_{k:03d}.bvh").write_text("HIERARCHY\n")
+    with pytest.raises(ValueError, match=r"no take for \(subject, action\) \('person01', 'sad'\) "
+                       r"after skipping 5 bad file\(s\)"):  # fmt: skip
+        load_corpus(tmp_path, pattern=pattern, spec=FeatureSpec(n_frames=16), skip_bad=True)
+    for f in tmp_path.iterdir():
+        f.write_text("HIERARCHY\n")
+    with pytest.raises(ValueError, match=r"all 11 files are bad; the first: "):
+        load_corpus(tmp_path, pattern=pattern, skip_bad=True)
 
 
 def test_index_csv_and_missing_cells(synth_folder, tmp_path):
