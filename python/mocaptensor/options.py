@@ -20,6 +20,7 @@ __all__ = [
     "CRITERIA",
     "FACTOR_METHODS",
     "METHODS",
+    "NUMPY_METHODS",
     "PATHS",
     "PRODUCTS",
     "UNFOLD_ORDERS",
@@ -46,6 +47,10 @@ METHODS = {
     "nearest-mean": 4,
     "pca": 5,
 }
+
+#: the recognition methods in NumPy (no C enum; mocaptensor.recognition.invariant, .discriminant):
+#: mocaptensor.recognition.METHODS is METHODS followed by these
+NUMPY_METHODS = ("invariant", "invariant-mean", "discriminant")
 
 
 def choose(table: Mapping[str, _V], value: object, name: str) -> _V:

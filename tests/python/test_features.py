@@ -351,3 +351,78 @@ def test_phase_dtw_aligns_a_time_warped_take(walk):
     assert after < 0.3 * before
     with pytest.raises(ValueError, match="needs a reference"):
         feature_matrix(slow, dtw)
+
+
+def test_temporal_pyramid_summarizes_the_whole_then_each_part(walk):
+    spec = FeatureSpec(representation="quaternion", n_frames=30)
+    traj = feature_matrix(walk, spec)
+    pyr = dataclasses.replace(spec, summary="stats+velocity", pyramid=3)
+    got = feature_matrix(walk, pyr)
+    assert got.shape == (6 * 3, traj.shape[1]) and feature_rows(pyr) == 18
+    whole = feature_matrix(walk, dataclasses.replace(pyr, pyramid=1))
+    np.testing.assert_array_equal(got[:3], whole)
+    # blocks: whole, two halves, three thirds; block 4 (rows 12-14), the second third, is
+    # frames 10 .. 19 of the resampled trajectory
+    part = traj[10:20]
+    np.testing.assert_allclose(got[12], part.mean(0), atol=1e-12)
+    np.testing.assert_allclose(got[13], part.std(0), atol=1e-12)
+    v = np.diff(part, axis=0) / (walk.duration / 29)
+    np.testing.assert_allclose(got[14], VELOCITY_WEIGHT * np.sqrt(np.mean(v**2, 0)), atol=1e-12)
+    names = feature_names(walk, pyr)
+    assert len(names) == got.size and names[-1].endswith("@rms_velocity:3/3")
+    # The normalizer centres every block's mean row with the whole clip's statistics.
+    X = np.stack([feature_matrix(walk, pyr).ravel(), feature_matrix(walk, pyr).ravel() * 1.1])
+    norm = FeatureNormalizer(pyr).fit(X)
+    z = norm.transform(X).reshape(2, 18, -1)
+    act = norm.active_
+    for r in (0, 3, 6, 9, 12, 15):
+        want = (X.reshape(2, 18, -1)[:, r] - norm.mean_) / np.where(act, norm.scale_, np.inf)
+        np.testing.assert_allclose(z[:, r], want, atol=1e-12)
+    # without a summary the pyramid is ignored: the trajectory it is summarized from
+    plain = feature_matrix(walk, dataclasses.replace(pyr, summary=None))
+    np.testing.assert_array_equal(plain, traj)
+    with pytest.raises(ValueError, match="n_frames >= 6"):
+        FeatureSpec(n_frames=5, summary="stats", pyramid=3)
+    with pytest.raises(ValueError, match="pyramid must be an integer"):
+        FeatureSpec(summary="stats", pyramid=0)
+
+
+def test_mirror_of_position_vectors_is_the_reflected_motion(walk):
+    from mocaptensor.features.mirror import (
+        augment_with_mirror,
+        lateral_axis,
+        mirror_name,
+        mirror_vectors,
+    )
+
+    spec = FeatureSpec(representation="positions", heading=None, n_frames=walk.n_frames)
+    channels = feature_channels(walk, spec)
+    x = feature_matrix(walk, spec).ravel()
+    # by hand: world positions reflected across x = 0, left and right joints exchanged
+    sk = walk.skeleton
+    pos = walk.positions() * [-1.0, 1.0, 1.0]
+    pos = pos[:, [sk.index(mirror_name(j, set(sk.joint_names))) for j in sk.joint_names]]
+    size = sum(np.linalg.norm(walk.positions()[0, i] - walk.positions()[0, j.parent])
+               for i, j in enumerate(sk.joints) if j.parent >= 0)  # fmt: skip
+    rel = (pos - pos[:, [0]]) / size
+    want = np.stack([rel[:, sk.index(c.split(".")[0]), "xyz".index(c[-1])] for c in channels], 1)
+    got = mirror_vectors(x[None], channels, spec, lateral=0).reshape(walk.n_frames, -1)
+    np.testing.assert_allclose(got, want, atol=1e-12)  # n_frames frames: no resampling
+    np.testing.assert_allclose(mirror_vectors(got.ravel()[None], channels, spec, 0), x[None])
+    assert lateral_axis(x[None], channels, spec) == 0  # the figure's left and right differ in x
+    # summaries: a mean is reflected, a spread and an RMS velocity only swapped
+    summ = dataclasses.replace(spec, summary="stats+velocity")
+    s = feature_matrix(walk, summ)
+    m = mirror_vectors(s.ravel()[None], channels, summ, lateral=0).reshape(3, -1)
+    lx = channels.index("LeftFoot.pos_x")
+    rx = channels.index("RightFoot.pos_x")
+    assert m[0, lx] == -s[0, rx] and m[1, lx] == s[1, rx] and m[2, lx] == s[2, rx]
+    X2, S2, L2 = augment_with_mirror(s.ravel()[None], ["p"], ["a"], channels, summ)
+    assert X2.shape == (2, s.size) and S2 == ["p", "p"] and L2 == ["a", "a"]
+    assert mirror_name("lfemur", {"lfemur", "rfemur", "root"}) == "rfemur"
+    assert mirror_name("root", {"lfemur", "rfemur", "root"}) == "root"
+    assert mirror_name("UpperArm_L") == "UpperArm_R"
+    with pytest.raises(ValueError, match="needs joint positions"):
+        mirror_vectors(x[None], feature_channels(walk, FeatureSpec()), spec)
+    with pytest.raises(ValueError, match="X: expected shape"):
+        mirror_vectors(x[None, :-1], channels, spec)

@@ -249,7 +249,7 @@ def test_loso_matches_reference(method):
 
 
 def test_every_method_has_one_adapter():
-    assert tuple(ADAPTERS) == tuple(options.METHODS) == METHODS
+    assert tuple(ADAPTERS) == (*options.METHODS, *options.NUMPY_METHODS) == METHODS
     assert [a.name for a in ADAPTERS.values()] == list(METHODS)
     assert {m for m, a in ADAPTERS.items() if a.tensor} == {
         "paper", "multilinear", "multilinear-projection"}  # fmt: skip
@@ -283,7 +283,7 @@ def test_recognizer_fit_predict_score(method):
     assert raw.shape == want
     r = model.recognize(X[0])
     assert r.action == pred[0]
-    if method == "nearest-mean":
+    if not ADAPTERS[method].names_subject:
         assert r.subject is None
         with pytest.raises(ValueError, match="names no subject"):
             model.predict_subject(X)

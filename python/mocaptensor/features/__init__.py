@@ -33,7 +33,8 @@ person x action x motion tensor. Steps, in order:
    row: the root mean square velocity in units per second times :data:`VELOCITY_WEIGHT`. The
    summary forgets the order of events but keeps posture, spread and tempo, which is what
    separates styles across different contents (bandai_dataset1). It is taken before step 5:
-   phase alignment does not change it.
+   phase alignment does not change it. With ``pyramid=L`` the same rows follow for each half,
+   each third, ... of the clip up to L parts (a temporal pyramid), keeping some order.
 
 Per-channel normalization needs training statistics, so it is not part of :func:`features`:
 :class:`FeatureNormalizer` fits a per-channel z-score on the training vectors (trajectories or
@@ -43,7 +44,8 @@ The rooms of this subpackage, in the order of the steps: :mod:`.spec` (:class:`F
 :mod:`.heading` (step 1), :mod:`.channels` (step 2), :mod:`.extraction` (steps 3, 4, 6, 7 and
 :func:`features` itself), :mod:`.alignment` (step 5), :mod:`.rotations` (quaternions and rotation
 vectors), :mod:`.normalization` (:class:`FeatureNormalizer`), :mod:`.presets` (named settings) and
-:mod:`.inverse` (:func:`motion_from_features`, used by synthesis).
+:mod:`.inverse` (:func:`motion_from_features`, used by synthesis); :mod:`.mirror` mirrors
+position vectors (left and right swapped) to augment a training set.
 
 ``mocaptensor.features`` is this module, and it is also callable: ``mocaptensor.features(motion,
 spec)`` is :func:`mocaptensor.features.features`, so code written when ``features`` was only the

@@ -9,7 +9,7 @@ from .alignment import _phase_shift, _reference_matrix, _xcorr_shift, dtw_warp
 from .channels import _columns
 from .heading import _remove_heading, _removed_heading, _rotation_columns, heading_joint
 from .rotations import _quaternion_sequence, _rotvec_sequence
-from .spec import _UP, VELOCITY_WEIGHT, FeatureSpec
+from .spec import _UP, VELOCITY_WEIGHT, FeatureSpec, _pyramid_segments
 
 __all__ = ["feature_matrix", "features"]
 
@@ -134,15 +134,18 @@ def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.nda
 
 
 def _summary(matrix: np.ndarray, spec: FeatureSpec, duration: float) -> np.ndarray:
-    """Rows mean, std (and VELOCITY_WEIGHT * RMS velocity per second) of an (n, D) matrix."""
-    rows = [matrix.mean(axis=0), matrix.std(axis=0)]
-    if spec.summary == "stats+velocity":
-        n = matrix.shape[0]
-        if duration > 0:
-            v = np.diff(matrix, axis=0) * ((n - 1) / duration)
+    """Rows mean, std (and VELOCITY_WEIGHT * RMS velocity per second) of an (n, D) matrix, for
+    the whole clip and then every part of the temporal pyramid (frames ``round(k n / l)`` up to
+    ``round((k + 1) n / l)`` of level ``l``)."""
+    n = matrix.shape[0]
+    rate = (n - 1) / duration if duration > 0 else 0.0  # resampled frames per second
+    rows = []
+    for level, k in _pyramid_segments(spec):
+        part = matrix[round(k * n / level) : round((k + 1) * n / level)]
+        rows += [part.mean(axis=0), part.std(axis=0)]
+        if spec.summary == "stats+velocity":
+            v = np.diff(part, axis=0) * rate
             rows.append(VELOCITY_WEIGHT * np.sqrt(np.mean(v**2, axis=0)))
-        else:
-            rows.append(np.zeros(matrix.shape[1]))
     return np.stack(rows)
 
 

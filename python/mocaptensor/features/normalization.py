@@ -17,7 +17,9 @@ class FeatureNormalizer:
     all frames of all training vectors: for trajectories the mean and standard deviation of its
     values; for ``summary`` vectors the same numbers recovered from the rows (the mean of the
     means, and the square root of the mean of ``std**2 + (mean - grand mean)**2``), so that
-    ``transform(features(m, spec))`` equals the summary of the z-scored trajectory.
+    ``transform(features(m, spec))`` equals the summary of the z-scored trajectory. With a
+    temporal ``pyramid`` the statistics come from the whole-clip block, and every block's mean
+    row is centred.
     :meth:`transform` subtracts the mean from trajectory and ``mean`` rows and divides every
     row by the scale. Channels constant over the training set (scale <= ``tol`` times the
     largest scale) are set to 0.
@@ -111,7 +113,8 @@ class FeatureNormalizer:
         shape = np.shape(X)
         R = self._rows(X, "X").copy()
         inv = np.where(self.active_, 1.0 / np.where(self.active_, self.scale_, 1.0), 0.0)
-        centred = slice(None) if spec.summary is None else slice(0, 1)
+        block = 2 if spec.summary == "stats" else 3  # rows per pyramid block: mean first
+        centred = slice(None) if spec.summary is None else slice(0, None, block)
         R[:, centred] -= self.mean_
         R *= inv
         return R.reshape(shape)

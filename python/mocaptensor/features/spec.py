@@ -62,6 +62,12 @@ class FeatureSpec:
     summary : {None, "stats", "stats+velocity"}
         Replace the trajectory by per-channel statistics over time [None] (see the module
         docstring): 2 or 3 rows of D values instead of ``n_frames``.
+    pyramid : int
+        Levels of a temporal pyramid of the ``summary`` [1]: 1 summarizes the whole clip; 2 also
+        each half; 3 also each third (and so on), the blocks of rows in that order, so a summary
+        keeps some of the order of events (``1 + 2 + ... + pyramid`` blocks of 2 or 3 rows).
+        Needs ``n_frames >= 2 * pyramid``; without a ``summary`` it changes nothing (so that
+        ``replace(spec, summary=None)`` gives the trajectory a pyramid is summarized from).
     """
 
     n_frames: int = 64
@@ -76,6 +82,7 @@ class FeatureSpec:
     phase_channel: str | None = None
     dtw_band: float | None = 0.2
     summary: str | None = None
+    pyramid: int = 1
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_frames, (int, np.integer)) or self.n_frames < 2:
@@ -100,6 +107,12 @@ class FeatureSpec:
             raise ValueError(f"dtw_band must be None or a number >= 0, got {self.dtw_band!r}")
         if self.summary not in _SUMMARIES:
             raise ValueError(f"summary must be one of {_SUMMARIES}, got {self.summary!r}")
+        if not isinstance(self.pyramid, (int, np.integer)) or self.pyramid < 1:
+            raise ValueError(f"pyramid must be an integer >= 1, got {self.pyramid!r}")
+        if self.n_frames < 2 * self.pyramid:
+            raise ValueError(
+                f"pyramid={self.pyramid} needs n_frames >= {2 * self.pyramid}, got {self.n_frames}"
+            )
         if self.phase == "harmonic" and not self.phase_channel:
             raise ValueError("phase='harmonic' needs phase_channel")
         for name in ("include", "exclude"):
@@ -111,13 +124,23 @@ class FeatureSpec:
 
 
 
+def _pyramid_segments(spec: FeatureSpec) -> list[tuple[int, int]]:
+    """(level, part) of every summary block: (1, 0), then (2, 0), (2, 1), (3, 0), ..."""
+    return [(level, k) for level in range(1, spec.pyramid + 1) for k in range(level)]
+
+
 def _row_labels(spec: FeatureSpec) -> list:
     if spec.summary is None:
         return list(range(spec.n_frames))
-    return ["mean", "std", "rms_velocity"][: 2 if spec.summary == "stats" else 3]
+    stats = ["mean", "std", "rms_velocity"][: 2 if spec.summary == "stats" else 3]
+    return [
+        name if level == 1 else f"{name}:{k + 1}/{level}"
+        for level, k in _pyramid_segments(spec)
+        for name in stats
+    ]
 
 
 def feature_rows(spec: FeatureSpec | None = None) -> int:
-    """Rows of :func:`feature_matrix`: ``n_frames``, or 2 / 3 with ``summary``."""
+    """Rows of :func:`feature_matrix`: ``n_frames``, or 2 / 3 per pyramid block with ``summary``."""
     return len(_row_labels(FeatureSpec() if spec is None else spec))
 

@@ -17,6 +17,8 @@ import numpy as np
 
 from .._core import Multilinear, Nearest, Recognizer
 from ..options import CRITERIA, METHODS, PATHS, choose, ranks3
+from .discriminant import DiscriminantModel
+from .invariant import InvariantModel
 
 if TYPE_CHECKING:
     from .estimator import MotionRecognizer
@@ -155,7 +157,41 @@ class _Samples(Adapter):
         return out
 
 
-#: method name -> its adapter, in the order of mocaptensor.options.METHODS
+class _PeopleAware(Adapter):
+    """Person-invariant logistic regression, its nearest-mean variant, and the discriminant:
+    NumPy models (:mod:`.invariant`, :mod:`.discriminant`) over every training take that use
+    the takes' subjects to tell the person's variation from the action's."""
+
+    tensor = False
+    names_subject = False
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def build(self, est: MotionRecognizer) -> Any:
+        if "sample_subjects_" not in est.__dict__:
+            raise ValueError(
+                f"subjects: method={self.name!r} needs the subject of every take (it separates "
+                "the people's variation from the actions'); pass fit(X, y, subjects=...)"
+            )
+        args = (est.samples_, est.sample_classes_, est.sample_subjects_, len(est.classes_))
+        if self.name == "discriminant":
+            return DiscriminantModel(*args)
+        return InvariantModel(*args, classifier="logistic" if self.name == "invariant" else "mean")
+
+    def ranks(self, model: Any) -> tuple[int, ...]:
+        return (model.rank,)
+
+    def run(
+        self, model: Any, est: MotionRecognizer, q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        scores = model.scores(q)
+        best = np.stack([np.full(len(q), -1, dtype=np.int64), scores.argmin(axis=1)], axis=1)
+        return scores, best
+
+
+#: method name -> its adapter: the compiled ones in the order of mocaptensor.options.METHODS
+#: (the C enum), then the NumPy ones, which have no C enum
 ADAPTERS: dict[str, Adapter] = {
     a.name: a
     for a in (
@@ -165,5 +201,8 @@ ADAPTERS: dict[str, Adapter] = {
         _Samples("nearest"),
         _Samples("nearest-mean", names_subject=False),
         _Samples("pca"),
+        _PeopleAware("invariant"),
+        _PeopleAware("invariant-mean"),
+        _PeopleAware("discriminant"),
     )
 }

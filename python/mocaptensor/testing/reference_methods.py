@@ -22,6 +22,7 @@ from .reference import (
     recognition_scores,
     unfold,
 )
+from .reference_invariant import INVARIANT_METHODS, people_aware_classify
 
 __all__ = [
     "METHODS",
@@ -39,7 +40,10 @@ __all__ = [
 # ---------------------------------------------------------------------------
 
 #: Names accepted by the ``method`` argument of the recognizers.
-METHODS = ("paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca")
+METHODS = (
+    "paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca",
+    *INVARIANT_METHODS,
+)  # fmt: skip
 
 _EPS = np.finfo(np.float64).eps
 
@@ -315,7 +319,8 @@ def leave_one_subject_out_samples(
     confusion : ndarray of int64, shape (N, N)
         Rows true action, columns predicted.
     predicted : ndarray of int64, shape (S, 2)
-        (subject, action) predicted for every take; subject -1 for ``"nearest-mean"``.
+        (subject, action) predicted for every take; subject -1 for ``"nearest-mean"`` and the
+        people-aware methods (:mod:`.reference_invariant`).
     """
     X = _as_real_array(X, "X")
     subjects = np.asarray(subjects, dtype=np.int64)
@@ -349,6 +354,11 @@ def leave_one_subject_out_samples(
             else:
                 best = multilinear_project(D, X[test], ranks, rank_tol)[4]
             best = np.stack([np.asarray(rows)[best[:, 0]], best[:, 1]], axis=1)
+        elif method in INVARIANT_METHODS:
+            lab = people_aware_classify(
+                X[train], labels[train], subjects[train], X[test], method, N
+            )
+            best = np.stack([np.full(len(test), -1), lab], axis=1)
         else:
             _, near, lab = nearest_classify(
                 X[train], labels[train], X[test], method, pca_rank, pca_energy
