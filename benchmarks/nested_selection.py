@@ -1,106 +1,119 @@
-"""Nested leave-one-subject-out selection of the feature setting and the method (docs/results.md).
+"""Nested leave-one-subject-out of ``--features auto --method auto`` (docs/results.md).
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/nested_selection.py {hdm05|bandai} [methods]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/nested_selection.py {hdm05|bandai} [--peers]
+        [--methods multilinear,nearest,pca] [--features recognition,...]
 
-For each outer held-out subject p, every (feature setting, method) of the grid is scored by
-leave-one-subject-out over the other subjects only (inner); the best inner accuracy picks the
-setting (ties: the larger key), and p's queries are scored with it (outer). The outer results
-over all p are the nested accuracy: an estimate that never looked at the test subject. Prints
-it with its Wilson 95% interval, the setting each fold chose, the nested accuracy within each
-method, and the five best plain (non-nested) LOSO settings for reference. Results are cached in
-build/nested-<corpus>-<methods>.pkl. The real corpora come from MOCAPTENSOR_DATA (default
-../shared/data); without them the script says so and exits.
+The product's procedure (:mod:`mocaptensor.recognition.selection`): for each outer held-out
+subject p, every (feature setting, method) of ``selection.GRID`` is scored by leave-one-subject-
+out over the other subjects only (inner); the best inner accuracy picks the candidate (ties: the
+earlier grid entry), and p's takes are recognized with it (outer). Prints the nested accuracy
+with its Wilson 95% interval, the folds' inner accuracy and the fraction of it the outer test
+kept, each fold's choice, the nested accuracy within each method, the plain (non-nested)
+selection on all subjects, and the times: reading, featurizing (each take once per setting),
+the plain selection and the nested run, as wall and CPU (process) seconds (the nested run within
+each method reuses the models those fitted). ``--peers`` adds
+scikit-learn's logistic regression and a 300-tree random forest on the ``recognition`` features
+in the same leave-one-subject-out folds (z-scored per fold), in the same run. The real corpora
+come from MOCAPTENSOR_DATA (default ../shared/data); without them the script says so and exits.
 """
 
-import json
-import os
-import pickle
+from __future__ import annotations
+
+import argparse
 import sys
 import time
 
-import mocaptensor as mt
-from mocaptensor.features import FeatureNormalizer, FeatureSpec
-from mocaptensor.recognition.statistics import wilson_interval
+import numpy as np
 
-name = sys.argv[1]
-if mt.corpus.data_root() is None:
-    sys.exit("nested_selection: no real corpora (set MOCAPTENSOR_DATA); nothing to do")
-methods = sys.argv[2].split(",") if len(sys.argv) > 2 else ["multilinear", "nearest", "pca"]
-load = mt.corpus.load_hdm05 if name == "hdm05" else mt.corpus.load_bandai
-GRID = []
-for rep in ("euler", "quaternion", "positions"):  # 32 frames throughout
-    for summ in (None, "stats", "stats+velocity"):
-        for norm in (False, True):
-            GRID.append({"representation": rep, "summary": summ, "normalize": norm})
-os.makedirs("build", exist_ok=True)
-cache = f"build/nested-{name}-{'_'.join(methods)}.pkl"
-res = {}
-if os.path.exists(cache):
-    with open(cache, "rb") as fh:
-        res = pickle.load(fh)
-data = {}
-t0 = time.time()
-for g in GRID:
-    spec = FeatureSpec(n_frames=32, representation=g["representation"], summary=g["summary"])
-    sk = (g["representation"], g["summary"])
-    if sk not in data:
-        c = load(spec=spec)
-        data = {
-            sk: (
-                c.take_vectors,
-                [c.subjects[s] for s in c.take_subjects],
-                [c.actions[a] for a in c.take_actions],
-                spec,
-            )
-        }
-    X, S, L, spec = data[sk]
-    subs = sorted(set(S))
-    for m in methods:
-        key = json.dumps(g, sort_keys=True) + "|" + m
-        if key in res:
-            continue
-        norm = FeatureNormalizer(spec) if g["normalize"] else None
-        full = mt.leave_one_subject_out(X, S, L, method=m, normalizer=norm)
-        outer = {
-            p: [int(pr.true == pr.predicted) for pr in full.predictions if pr.subject == p]
-            for p in subs
-        }
-        inner = {}
-        for p in subs:
-            keep = [i for i, s in enumerate(S) if s != p]
-            r = mt.leave_one_subject_out(
-                X[keep], [S[i] for i in keep], [L[i] for i in keep], method=m, normalizer=norm
-            )
-            inner[p] = r.accuracy
-        res[key] = (outer, inner)
-        with open(cache, "wb") as fh:
-            pickle.dump(res, fh)
-        print(f"{time.time() - t0:6.0f}s {key}: LOSO {full.accuracy:.3f}", flush=True)
-# nested selection over (setting, method)
-keys = sorted(res)
-subs = sorted(next(iter(res.values()))[0])
-C = N = 0
-chosen = []
-for p in subs:
-    best = max(keys, key=lambda k: (res[k][1][p], k))
-    o = res[best][0][p]
-    C += sum(o)
-    N += len(o)
-    chosen.append((p, best))
-lo, hi = wilson_interval(C, N)
-print(f"NESTED {name}: {100 * C / N:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] ({C}/{N})")
-for p, k in chosen:
-    print("  ", p, k)
-for m in methods:
-    ks = [k for k in keys if k.endswith("|" + m)]
-    C = N = 0
-    for p in subs:
-        b = max(ks, key=lambda k: (res[k][1][p], k))
-        o = res[b][0][p]
-        C += sum(o)
-        N += len(o)
-    print(f"  nested within {m}: {100 * C / N:.1f}%")
-best_loso = sorted(keys, key=lambda k: -sum(sum(v) for v in res[k][0].values()))[:5]
-for k in best_loso:
-    o = res[k][0]
-    print("  non-nested", k, f"{100 * sum(map(sum, o.values())) / sum(map(len, o.values())):.1f}")
+import mocaptensor as mt
+from mocaptensor.features import FeatureSpec
+from mocaptensor.recognition import selection
+from mocaptensor.recognition.selection import GRID, describe_nested
+from mocaptensor.recognition.statistics import wilson_interval
+from mocaptensor.recognition.takes import FeatureCache, named_takes
+
+
+def _clock() -> tuple[float, float]:
+    return time.perf_counter(), time.process_time()
+
+
+def _since(t: tuple[float, float]) -> str:
+    wall, cpu = _clock()
+    return f"{wall - t[0]:.1f} s wall, {cpu - t[1]:.1f} s CPU"
+
+
+def _peers(X: np.ndarray, S: list, L: list) -> None:
+    from sklearn.ensemble import RandomForestClassifier
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.model_selection import LeaveOneGroupOut, cross_val_predict
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    peers = {
+        "logistic regression": LogisticRegression(max_iter=5000),
+        "random forest (300 trees)": RandomForestClassifier(300, random_state=0),
+    }
+    for name, clf in peers.items():
+        t = _clock()
+        pred = cross_val_predict(make_pipeline(StandardScaler(), clf), X, L, groups=S,
+                                 cv=LeaveOneGroupOut())  # fmt: skip
+        k, n = int(np.sum(pred == np.asarray(L))), len(L)
+        lo, hi = wilson_interval(k, n)
+        print(f"  peer {name} on recognition features: {100 * k / n:.1f}% [{100 * lo:.1f}, "
+              f"{100 * hi:.1f}] ({k}/{n}; {_since(t)})")  # fmt: skip
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("corpus", choices=("hdm05", "bandai"))
+    p.add_argument("--methods", help="comma-separated methods of the grid (default: all)")
+    p.add_argument("--features", help="comma-separated feature settings of the grid (default: all)")
+    p.add_argument("--peers", action="store_true", help="also run the scikit-learn peers")
+    args = p.parse_args()
+    if mt.corpus.data_root() is None:
+        sys.exit("nested_selection: no real corpora (set MOCAPTENSOR_DATA); nothing to do")
+    grid = GRID.restrict(
+        features=args.features.split(",") if args.features else None,
+        methods=args.methods.split(",") if args.methods else None,
+    )
+    t = _clock()
+    takes = named_takes(args.corpus)
+    print(f"{args.corpus}: {len(takes)} takes of {len(set(takes.subjects))} subjects read "
+          f"({_since(t)})")  # fmt: skip
+    cache = FeatureCache(takes.motions)
+    t = _clock()
+    for kwargs, _ in grid.features.values():
+        cache.vectors(FeatureSpec(**kwargs))
+    print(f"featurized {len(grid.features)} settings ({_since(t)})")
+    mt.MotionRecognizer(method="multilinear").fit(  # the OpenCL kernels, built once per process
+        np.eye(4), [0, 1, 0, 1], subjects=[0, 0, 1, 1])  # fmt: skip
+    S, L = takes.subjects, takes.labels
+    search = selection._Search(cache, S, L, grid)  # one search: the runs below share its fits
+    t = _clock()
+    plain = search.select(sorted(set(S)))
+    print(f"plain selection on all subjects ({len(grid.candidates())} candidates, {_since(t)}):")
+    print("  " + plain.describe())
+    t = _clock()
+    res = selection._nested(search)
+    print(f"nested ({_since(t)}):")
+    for line in describe_nested(res):
+        print("  " + line)
+    for fold in res.folds:
+        print(f"  outer {fold.subject}: {fold.correct}/{fold.queries}, {fold.selection.describe()}")
+    if len(grid.methods) > 1:
+        for m in grid.methods:
+            r = selection._nested(search, [c for c in grid.candidates() if c[1] == m])
+            k = int(np.trace(r.confusion))
+            lo, hi = wilson_interval(k, len(r.predictions))
+            print(f"  nested within {m}: {100 * r.accuracy:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}]"
+                  f", inner {100 * r.inner_accuracy:.1f}%, kept {100 * r.kept:.1f}%")  # fmt: skip
+    ranked = sorted(plain.scores.items(), key=lambda kv: -kv[1])[:5]
+    print("  best plain (non-nested) candidates: " + "; ".join(
+        f"{f} + {m} {100 * a:.1f}%" for (f, m), a in ranked))  # fmt: skip
+    if args.peers:
+        spec = FeatureSpec(**GRID.features["recognition"][0])
+        _peers(cache.vectors(spec), S, L)
+
+
+if __name__ == "__main__":
+    main()

@@ -2,8 +2,10 @@
 
 :mod:`.estimator` (:class:`MotionRecognizer`, the scikit-learn style estimator), :mod:`.methods`
 (one small adapter per method), :mod:`.scores` (the paper's core differences E at the tensor
-level), :mod:`.validation` (leave-one-subject-out and its result types) and :mod:`.statistics`
-(Wilson intervals, per-class recall).
+level), :mod:`.validation` (leave-one-subject-out and its result types), :mod:`.statistics`
+(Wilson intervals, per-class recall), :mod:`.selection` (choosing the features and the method
+inside the training data: ``--features auto``), :mod:`.takes` (motions read once, featurized once
+per setting) and :mod:`.cross_corpus` (fitting on one corpus, scoring another).
 
 Names are imported on first use, so that :mod:`.statistics` works without the compiled extension.
 """
@@ -25,10 +27,14 @@ _HOMES = {
     "accuracy_interval": "statistics",
     "per_class_recall": "statistics",
     "wilson_interval": "statistics",
+    "AutoRecognizer": "selection",
+    "select": "selection",
+    "nested_leave_one_subject_out": "selection",
 }
 
 __all__ = [
     "METHODS",
+    "AutoRecognizer",
     "LOSOResult",
     "LOSOTensorResult",
     "MotionRecognizer",
@@ -37,8 +43,10 @@ __all__ = [
     "accuracy_interval",
     "leave_one_subject_out",
     "leave_one_subject_out_tensor",
+    "nested_leave_one_subject_out",
     "per_class_recall",
     "recognition_scores",
+    "select",
     "wilson_interval",
 ]
 
