@@ -142,7 +142,7 @@ def _series(key: str, phi: np.ndarray, style: dict, amp: float) -> np.ndarray:
 
 def _synthesize_gait(
     style: dict,
-    emotion: str,
+    emotion: str | dict,
     n_frames: int,
     n_cycles: float,
     rng: np.random.Generator,
@@ -154,8 +154,9 @@ def _synthesize_gait(
     ----------
     style : dict
         Person style.
-    emotion : str
-        A key of :data:`EMOTIONS`.
+    emotion : str or dict
+        A key of :data:`EMOTIONS`, or a modulation with the same fields (``large_corpus``'s
+        manners).
     n_frames : int
         Frames of the take.
     n_cycles : float
@@ -170,9 +171,12 @@ def _synthesize_gait(
     -------
     Motion
     """
-    if emotion not in EMOTIONS:
+    if isinstance(emotion, dict):
+        e = emotion
+    elif emotion in EMOTIONS:
+        e = EMOTIONS[emotion]
+    else:
         raise ValueError(f"emotion must be one of {sorted(EMOTIONS)}, got {emotion!r}")
-    e = EMOTIONS[emotion]
     cadence = style["cadence"] * e["tempo"]
     frame_rate = n_frames * cadence / n_cycles
     phi0 = rng.uniform(0.0, 2.0 * np.pi)

@@ -56,12 +56,17 @@ class LOSOResult:
         ``(subject, true label, predicted label, nearest subject)`` per query,
         subjects in sorted order, each subject's queries in input order
         (nearest subject None for ``method="nearest-mean"``).
+    action_scores : ndarray, shape (len(predictions), N), or None
+        Each query's :meth:`MotionRecognizer.action_scores` (smallest best), columns ordered
+        as ``classes``: the margin of a recognition (the HTML report shows it). None when not
+        recorded.
     """
 
     accuracy: float
     confusion: np.ndarray
     classes: np.ndarray
     predictions: list[Prediction] = field(default_factory=list)
+    action_scores: np.ndarray | None = None
 
 
 def leave_one_subject_out(
@@ -119,7 +124,6 @@ def leave_one_subject_out(
         With fewer than 2 subjects, mismatched lengths, or when a training set
         misses a (subject, action) cell.
     """
-    X, subjects, labels = _labelled_takes(motions, subjects, labels)
     params = {
         "criterion": criterion,
         "path": path,
@@ -133,13 +137,11 @@ def leave_one_subject_out(
         "pca_energy": pca_energy,
         "normalizer": normalizer,
     }
-    subj = _unique_sorted(subjects)
-    if len(subj) < 2:
-        raise ValueError(f"subjects: leave-one-subject-out needs >= 2 subjects, got {subj}")
-    classes = _label_array(_unique_sorted(labels))
+    X, subjects, labels, subj, classes = _loso_inputs(motions, subjects, labels)
     ci = {c: k for k, c in enumerate(classes.tolist())}
     confusion = np.zeros((len(classes), len(classes)), dtype=np.int64)
     predictions: list[Prediction] = []
+    scores: list[np.ndarray] = []
 
     loop = subj
     if progress:
@@ -151,30 +153,77 @@ def leave_one_subject_out(
             ) from None
         loop = tqdm(subj, desc="leave one subject out", unit="subject")
     for p in loop:
-        held = np.array([s == p for s in subjects], dtype=bool)
-        train = np.flatnonzero(~held)
-        test = np.flatnonzero(held)
+        train, queries, truth = _fold(X, subjects, labels, p, every_take, takes)
         model = MotionRecognizer(**params)
         model.fit(X[train], [labels[k] for k in train], subjects=[subjects[k] for k in train])
-        if every_take:
-            queries = X[test]
-            truth = [labels[k] for k in test]
-        else:
-            cells = _unique_sorted([labels[k] for k in test])
-            queries = np.empty((len(cells), X.shape[1]))
-            for r, c in enumerate(cells):
-                rows = [k for k in test if labels[k] == c]
-                queries[r] = X[rows].mean(axis=0) if takes == "mean" else X[rows[0]]
-            truth = cells
-        _, best = model._best(queries)
-        model_classes, model_subjects = model.classes_.tolist(), model.subjects_.tolist()
-        for t, (i, j) in zip(truth, best.tolist()):
-            pred = model_classes[j]
-            confusion[ci[t], ci[pred]] += 1
-            predictions.append(Prediction(p, t, pred, model_subjects[i] if i >= 0 else None))
+        raw, best = model._best(queries)
+        _tally(p, truth, best, model.classes_.tolist(), model.subjects_.tolist(), ci, confusion,
+               predictions)  # fmt: skip
+        scores.append(_class_scores(model, raw, classes))
+    return _loso_result(confusion, classes, predictions, np.vstack(scores))
+
+
+def _class_scores(model: MotionRecognizer, raw: np.ndarray, classes: np.ndarray) -> np.ndarray:
+    """(Q, N) action scores of a fold's queries from its raw scores, columns as ``classes``."""
+    own = model.classes_.tolist()
+    return model._adapter.action_scores(raw, model)[:, [own.index(c) for c in classes.tolist()]]
+
+
+def _loso_inputs(
+    motions: ArrayLike, subjects: Sequence[Hashable], labels: Sequence[Hashable]
+) -> tuple[np.ndarray, list, list, list, np.ndarray]:
+    """Checked inputs of a leave-one-subject-out run: X, subjects, labels, the sorted subjects
+    (the folds, >= 2) and the sorted classes."""
+    X, subjects, labels = _labelled_takes(motions, subjects, labels)
+    subj = _unique_sorted(subjects)
+    if len(subj) < 2:
+        raise ValueError(f"subjects: leave-one-subject-out needs >= 2 subjects, got {subj}")
+    return X, subjects, labels, subj, _label_array(_unique_sorted(labels))
+
+
+def _fold(
+    X: np.ndarray, subjects: list, labels: list, p: Hashable, every_take: bool, takes: str
+) -> tuple[np.ndarray, np.ndarray, list]:
+    """Fold ``p``: the training rows of X, the queries (Q, T) and their true labels."""
+    held = np.array([s == p for s in subjects], dtype=bool)
+    train = np.flatnonzero(~held)
+    test = np.flatnonzero(held)
+    if every_take:
+        return train, X[test], [labels[k] for k in test]
+    cells = _unique_sorted([labels[k] for k in test])
+    queries = np.empty((len(cells), X.shape[1]))
+    for r, c in enumerate(cells):
+        rows = [k for k in test if labels[k] == c]
+        queries[r] = X[rows].mean(axis=0) if takes == "mean" else X[rows[0]]
+    return train, queries, cells
+
+
+def _tally(
+    p: Hashable,
+    truth: list,
+    best: np.ndarray,
+    model_classes: list,
+    model_subjects: list,
+    ci: dict,
+    confusion: np.ndarray,
+    predictions: list[Prediction],
+) -> None:
+    """Count fold ``p``'s recognitions ``best`` (Q, 2) into ``confusion`` and ``predictions``."""
+    for t, (i, j) in zip(truth, best.tolist()):
+        pred = model_classes[j]
+        confusion[ci[t], ci[pred]] += 1
+        predictions.append(Prediction(p, t, pred, model_subjects[i] if i >= 0 else None))
+
+
+def _loso_result(
+    confusion: np.ndarray,
+    classes: np.ndarray,
+    predictions: list[Prediction],
+    action_scores: np.ndarray | None = None,
+) -> LOSOResult:
     total = int(confusion.sum())
     accuracy = float(np.trace(confusion)) / total if total else 0.0
-    return LOSOResult(accuracy, confusion, classes, predictions)
+    return LOSOResult(accuracy, confusion, classes, predictions, action_scores)
 
 
 class LOSOTensorResult(NamedTuple):
