@@ -8,6 +8,9 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/env.sh"
 DEB_PACKAGES="build-essential cmake pkg-config pocl-opencl-icd ocl-icd-opencl-dev opencl-headers
 clinfo liblapacke-dev libopenblas-dev valgrind python3 python3-dev python3-venv"
+if [ "${1:-}" = "--test" ]; then  # the HTML report's tests open it in headless Chromium
+  DEB_PACKAGES="$DEB_PACKAGES chromium chromium-driver"
+fi
 missing=""
 for p in $DEB_PACKAGES; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
@@ -23,11 +26,11 @@ if [ "$PYTHON" = "$PWD/build/venv/bin/python" ] && [ ! -x "$PYTHON" ]; then
   echo "setup: creating build/venv (pip must not install into the system's python3)"
   python3 -m venv build/venv
 fi
-PIP_PACKAGES="numpy scikit-learn pybind11 scikit-build-core tqdm matplotlib"
-MODULES="numpy, sklearn, pybind11, scikit_build_core, tqdm, matplotlib"
+PIP_PACKAGES="numpy scikit-learn pybind11 scikit-build-core tqdm matplotlib dask distributed"
+MODULES="numpy, sklearn, pybind11, scikit_build_core, tqdm, matplotlib, dask, distributed"
 if [ "${1:-}" = "--test" ]; then
-  PIP_PACKAGES="$PIP_PACKAGES pytest tensorly pyopencl mako c3d sphinx numpydoc myst-parser mypy"
-  MODULES="$MODULES, pytest, tensorly, pyopencl, mako, c3d, sphinx, numpydoc, myst_parser, mypy"
+  PIP_PACKAGES="$PIP_PACKAGES pytest tensorly pyopencl mako c3d sphinx numpydoc myst-parser mypy selenium"
+  MODULES="$MODULES, pytest, tensorly, pyopencl, mako, c3d, sphinx, numpydoc, myst_parser, mypy, selenium"
 fi
 if ! "$PYTHON" -c "import $MODULES" 2>/dev/null; then
   echo "setup: installing Python packages into $("$PYTHON" -c 'import sys; print(sys.prefix)')"

@@ -18,8 +18,8 @@ The package reads in the order the data moves: :mod:`mocaptensor.mocap` (files -
 :mod:`mocaptensor.corpus` (folders -> labelled corpora), :mod:`mocaptensor.tensor` and
 :mod:`mocaptensor.device` (the compiled tensor work), :mod:`mocaptensor.recognition` (the
 estimator, its methods, validation, statistics), :mod:`mocaptensor.synthesis`,
-:mod:`mocaptensor.render` and :mod:`mocaptensor.cli`; :mod:`mocaptensor.testing.reference` is
-the NumPy oracle of the tests. The pure-Python modules stay importable when the extension is
+:mod:`mocaptensor.render`, :mod:`mocaptensor.html_report` and :mod:`mocaptensor.cli`;
+:mod:`mocaptensor.testing.reference` is the NumPy oracle of the tests. The pure-Python modules stay importable when the extension is
 not built (a source checkout); the compiled names then raise :class:`ImportError` with the
 reason when used.
 """
@@ -73,6 +73,7 @@ from .mocap import (
     write_bvh,
     write_corpus,
 )
+from .html_report import write_html_report, write_motion_view
 from .render import plot_confusion, render_side_by_side
 from .synthesis import MultilinearMotionModel, synthesize_motions
 
@@ -185,6 +186,8 @@ __all__ = [
     "unfolding_gram",
     "write_bvh",
     "write_corpus",
+    "write_html_report",
+    "write_motion_view",
 ]
 
 

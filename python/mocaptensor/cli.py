@@ -1,5 +1,5 @@
-"""The ``mocaptensor`` command line: ``demo``, ``evaluate``, ``recognize``, ``synthesize`` and
-``info``.
+"""The ``mocaptensor`` command line: ``demo``, ``evaluate``, ``recognize``, ``synthesize``,
+``view`` and ``info``.
 
 Exit status: 0 success; 1 bad input (a file, folder or argument, named in a one-line message on
 stderr) or a device failure; 2 a usage error (argparse). With ``--json``, ``evaluate`` and
@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from . import cli_auto
+from .html_report.report import view_command, write_run_reports
 from .recognition.statistics import per_class_recall, wilson_interval
 from .reports import (
     PREDICTION_COLUMNS,
@@ -40,11 +42,14 @@ if TYPE_CHECKING:
 
 CORPORA = ("demo", "hdm05", "bandai")
 # mocaptensor.recognition.METHODS, spelled out so that the CLI imports without the extension
-METHODS = ("paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca")
+METHODS = (
+    "paper", "multilinear", "multilinear-projection", "nearest", "nearest-mean", "pca",
+    "invariant", "invariant-mean", "discriminant",
+)  # fmt: skip
 
 DESCRIPTION = """Recognize human actions in motion capture by tensor decomposition (HOSVD):
 synthesize a demo corpus, evaluate a corpus by leaving one subject out, recognize motion files,
-synthesize a person's other actions, list the OpenCL devices."""
+synthesize a person's other actions, draw motion files in an HTML page, list the OpenCL devices."""
 EPILOG = """exit status:
   0  success
   1  bad input (a file, folder or argument, named in a one-line message on stderr)
@@ -84,6 +89,27 @@ def _normalizer(args: argparse.Namespace, corpus: Corpus) -> FeatureNormalizer |
 
 
 def _load(name: str, args: argparse.Namespace, workdir: Path) -> tuple[Corpus, Path | None]:
+    """:func:`_load_corpus`, its skipped files listed (--skip-bad), a size that does not fit
+    named by its option (mocaptensor.limits)."""
+    from .limits import SizeLimitError, check_demo_corpus
+
+    try:
+        if name == "demo":
+            frames = f" with --frames {args.frames}" if args.frames else ""
+            check_demo_corpus(args.people, _spec(args), workdir, f"--people {args.people}{frames}")
+        corpus, folder = _load_corpus(name, args, workdir)
+    except SizeLimitError as e:
+        frames = f"--frames {args.frames}: " if args.frames and not e.what.startswith("--") else ""
+        raise SystemExit(f"mocaptensor: {frames}{e}") from None
+    for path, reason in corpus.skipped:  # in the report (stdout, or stderr with --json)
+        print(f"skipped {path}: {reason}")
+    if corpus.skipped:
+        print(f"--skip-bad: {len(corpus.skipped)} bad files left out; the results are over the "
+              f"other {corpus.n_takes} takes")  # fmt: skip
+    return corpus, folder
+
+
+def _load_corpus(name: str, args: argparse.Namespace, workdir: Path) -> tuple[Corpus, Path | None]:
     """A named corpus ("demo", "hdm05", "bandai") or a folder with --pattern / --index."""
     from .corpus import load_bandai, load_corpus, load_hdm05
     from .mocap.gait_corpus import write_corpus
@@ -105,7 +131,13 @@ def _load(name: str, args: argparse.Namespace, workdir: Path) -> tuple[Corpus, P
     index = args.index
     if index and Path(index).is_file():  # relative to the current folder, else to the corpus's
         index = Path(index).resolve()
-    corpus = load_corpus(folder, pattern=args.pattern, index_csv=index, spec=spec)
+    if getattr(args, "client", None) is not None:  # featurized on the cluster (--scheduler)
+        from .distributed import load_corpus as load_on
+
+        return load_on(args.client, folder, pattern=args.pattern, index_csv=index, spec=spec,
+                       skip_bad=getattr(args, "skip_bad", False), progress=_bar(args)), folder
+    corpus = load_corpus(folder, pattern=args.pattern, index_csv=index, spec=spec,
+                         skip_bad=getattr(args, "skip_bad", False))  # fmt: skip
     return corpus, folder
 
 
@@ -149,20 +181,21 @@ def _evaluate(
     method: str = "paper",
     png_name: str = "confusion.png",
 ) -> LOSOResult:
-    from .recognition.validation import leave_one_subject_out
+    from .distributed import evaluate
     from .render import plot_confusion
 
     labels = [corpus.actions[a] for a in corpus.take_actions]
     subjects = [corpus.subjects[s] for s in corpus.take_subjects]
     t0 = time.perf_counter()
-    res = leave_one_subject_out(
+    res = evaluate(
+        getattr(args, "client", None),  # None: in this process; else on the Dask cluster
         corpus.take_vectors,
         subjects,
         labels,
         criterion=args.criterion,
         path=args.path,
         every_take=True,
-        progress=not args.quiet and importlib.util.find_spec("tqdm") is not None,  # an extra
+        progress=_bar(args),
         method=method,
         normalizer=_normalizer(args, corpus),
     )
@@ -217,12 +250,31 @@ def cmd_demo(args: argparse.Namespace) -> int:
         titles=(f"query: {subject} {truth} (held out)", f"match: {nearest} {predicted}"),
     )
     print(f"wrote {png}")
+    report = _html_reports(args, corpus, [("paper", res, 0.0)], out / "report.html")[0]
+    print(f"wrote {report}: open it in a browser (every take as 3D stick figures, no network)")
     return 0
 
 
+def _html_reports(
+    args: argparse.Namespace, corpus: Corpus, rows: list[tuple[str, LOSOResult, float]], path: Any
+) -> list[Path]:
+    """The HTML report of each evaluated method (--report; FILE_<method>.html for several)."""
+    name, settings = getattr(args, "corpus", "demo"), lambda m: _settings(args, corpus, m)
+    return write_run_reports(rows, corpus, path, name, ["mocaptensor", *args.argv], settings)
+
+
+def _bar(args: argparse.Namespace) -> bool:
+    return not args.quiet and importlib.util.find_spec("tqdm") is not None  # tqdm is an extra
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
+    from .distributed import cluster_of
+
     check_outputs(args)
-    with tempfile.TemporaryDirectory() as tmp, report_to_stderr(args.json):
+    if cli_auto.wants(args) or args.corpus is None:  # auto selection, or cross-corpus
+        return cli_auto.cmd_evaluate(args)
+    with tempfile.TemporaryDirectory() as tmp, report_to_stderr(args.json), \
+            cluster_of(args) as args.client:  # fmt: skip
         corpus, _ = _load(args.corpus, args, Path(tmp))
         methods = METHODS if args.method == "all" else (args.method,)
         rows = []
@@ -243,6 +295,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             print(f"wrote {args.predictions}")
         if args.method == "all":
             print_summary(args, corpus, rows)
+        if args.report:  # inside: the demo corpus's files are in tmp
+            for path in _html_reports(args, corpus, rows, args.report):
+                print(f"wrote {path}")
     if args.json:
         documents = [result_document(res, corpus, _settings(args, corpus, m), m, sec) for m, res, sec in rows]
         write_json(documents if args.method == "all" else documents[0])
@@ -250,7 +305,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_recognize(args: argparse.Namespace) -> int:
-    with report_to_stderr(args.json):
+    from .distributed import cluster_of
+
+    if cli_auto.wants(args):  # auto selection on the corpus, or --map
+        return cli_auto.cmd_recognize(args)
+    with report_to_stderr(args.json), cluster_of(args) as args.client:
         corpus, rows = _recognize(args)
         if args.predictions:
             write_csv(args.predictions, ("file", "predicted", "nearest_subject"), rows)
@@ -262,6 +321,7 @@ def cmd_recognize(args: argparse.Namespace) -> int:
                 {"file": f, "predicted": p, "nearest_subject": s} for f, p, s in rows
             ],
             "settings": _settings(args, corpus, args.method),
+            "skipped": [{"file": f, "reason": r} for f, r in corpus.skipped],
         })  # fmt: skip
     return 0
 
@@ -288,6 +348,13 @@ def _recognize(args: argparse.Namespace) -> tuple[Corpus, list[tuple[str, Any, A
         subjects=[corpus.subjects[s] for s in corpus.take_subjects],
     )
     rows: list[tuple[str, Any, Any]] = []
+    if getattr(args, "client", None) is not None:  # featurized, recognized on the cluster
+        from .distributed import recognize_files
+
+        for f, a, s in recognize_files(args.client, model, args.files, corpus.spec, args.asf):
+            print(f"{f}: action {a} (nearest subject {s})")
+            rows.append((f, plain(a), plain(s)))
+        return corpus, rows
     for f in args.files:
         vec = features(read_motion(Path(f), asf=args.asf), corpus.spec)
         if vec.shape[0] != corpus.shape[2]:
@@ -369,6 +436,9 @@ def _version() -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of the command line: its verbs, options and help."""
+    from . import scaling
+    from .distributed.scheduling import add_cluster_arguments
+
     fmt = argparse.RawDescriptionHelpFormatter  # keeps the epilog's table of exit codes
     p = argparse.ArgumentParser(
         prog="mocaptensor", description=DESCRIPTION, epilog=EPILOG, formatter_class=fmt
@@ -418,10 +488,11 @@ def build_parser() -> argparse.ArgumentParser:
         )
         sp.add_argument(
             "--features",
-            choices=("paper", "recognition"),
+            choices=("paper", "recognition", "auto"),
             default="paper",
             help="feature preset: the paper's angle trajectories, or the setting chosen by "
-            "nested leave-one-out (docs/results.md); the options above override its fields",
+            "nested leave-one-out (docs/results.md); the options above override its fields; "
+            "auto (evaluate, recognize): chosen on the training subjects by leave-one-out",
         )
         sp.add_argument(
             "--normalize",
@@ -455,6 +526,14 @@ def build_parser() -> argparse.ArgumentParser:
             help="write the per-take predictions to this CSV file (with a header row)",
         )
 
+    def skip_bad(sp: argparse.ArgumentParser) -> None:
+        sp.add_argument(
+            "--skip-bad",
+            action="store_true",
+            help="leave out corpus files that cannot be read (listed with the reason, and in "
+            "the JSON's skipped) instead of stopping at the first",
+        )
+
     corpus_help = f"one of {', '.join(CORPORA)}, or a folder (with --pattern or --index)"
     d = verb("demo", "synthesize a corpus, evaluate it, draw a query and its match")
     common(d)
@@ -462,29 +541,44 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder for the corpus and the PNGs (default: demo-output)")  # fmt: skip
     d.set_defaults(func=cmd_demo)
     e = verb("evaluate", "leave-one-subject-out on a corpus")
-    e.add_argument("corpus", help=corpus_help)
+    e.add_argument("corpus", nargs="?", help=corpus_help + " (or --train and --test)")
     common(e)
     e.add_argument(
         "--method",
         default="paper",
-        choices=(*METHODS, "all"),
-        help="recognizer (all: every one, with a summary table)",
+        choices=(*METHODS, "all", "auto"),
+        help="recognizer (all: every one, with a summary table; auto: chosen on the training "
+        "subjects by leave-one-out, scored by nested leave-one-subject-out)",
     )
+    e.add_argument("--train", metavar="CORPUS", help="cross-corpus: fit on this corpus (a "
+                   "name or folder, NAME:SUBJECT,... for some subjects) and score on --test")
+    e.add_argument("--test", metavar="CORPUS", help="cross-corpus: the corpus to score")
+    e.add_argument("--map", nargs="+", metavar="TEST=TRAIN", help="cross-corpus: a test "
+                   "label's name in the training corpus (labels match by name otherwise)")
     e.add_argument("--out", default="evaluate-output",
                    help="folder for the confusion PNGs (default: evaluate-output)")  # fmt: skip
     e.add_argument(
         "--markdown", help="with --method all: append the summary as a Markdown table to this file"
     )
+    e.add_argument("--report", metavar="FILE.html", help="write a self-contained HTML report: "
+                   "confusion, takes, 3D stick figures (with --method all FILE_<method>.html)")
     machine_output(e, "the accuracy, its Wilson interval, the confusion, the predictions and "
                       "the settings (with --method all a list, one per method)")  # fmt: skip
+    skip_bad(e)
+    add_cluster_arguments(e)
     e.set_defaults(func=cmd_evaluate)
     r = verb("recognize", "recognize motion files against a corpus")
     r.add_argument("files", nargs="+", help="motion files (BVH, or AMC with --asf)")
     r.add_argument("--corpus", required=True, help="the known motions: " + corpus_help)
     r.add_argument("--asf", help="ASF skeleton for AMC files")
-    r.add_argument("--method", default="paper", choices=METHODS, help="recognizer")
+    r.add_argument("--method", default="paper", choices=(*METHODS, "auto"),
+                   help="recognizer (auto: chosen on the corpus by leave-one-subject-out)")
+    r.add_argument("--map", nargs="+", metavar="FILE_LABEL=CORPUS_LABEL", help="the corpus "
+                   "labels the files can have, and their names in the answers")
     common(r)
     machine_output(r, "the recognized action and nearest subject of each file, and the settings")
+    skip_bad(r)
+    add_cluster_arguments(r)
     r.set_defaults(func=cmd_recognize)
     y = verb("synthesize", "synthesize a new person's other actions from one motion file")
     y.add_argument("file", help="a motion (BVH, or AMC with --asf) of a person doing --action")
@@ -501,6 +595,16 @@ def build_parser() -> argparse.ArgumentParser:
     y.add_argument("--out", default="synthesize-output",
                    help="folder for the BVH files and PNGs (default: synthesize-output)")  # fmt: skip
     y.set_defaults(func=cmd_synthesize)
+    v = verb("view", "write motion files as animated 3D stick figures in one HTML file")
+    v.add_argument("files", nargs="+", help="motion files (BVH, C3D, or AMC with --asf)")
+    v.add_argument("--asf", help="ASF skeleton for AMC files")
+    v.add_argument("--report", default="view.html", metavar="FILE.html",
+                   help="the HTML file to write (default: view.html)")  # fmt: skip
+    v.set_defaults(func=view_command)
+    b = verb("benchmark", "time the recognizers over a scaling sweep (K, T, batch, workers, "
+             "method): table, CSV, log-log plot with the fitted cost model")  # fmt: skip
+    scaling.add_arguments(b)
+    b.set_defaults(func=scaling.run)
     i = verb("info", "list the OpenCL platforms and devices")
     i.set_defaults(func=cmd_info)
     return p

@@ -62,7 +62,7 @@ def check_outputs(args: argparse.Namespace) -> None:
     """Every output path of the command line, checked before the work starts."""
     if getattr(args, "out", None) is not None:
         check_output(args.out, "--out", folder=True)
-    for option in ("predictions", "markdown"):
+    for option in ("predictions", "markdown", "report"):
         if getattr(args, option, None) is not None:
             check_output(getattr(args, option), f"--{option}", folder=False)
 
@@ -91,6 +91,7 @@ def result_document(
         "subjects": corpus.shape[0],
         "actions": corpus.shape[1],
         "feature_length": corpus.shape[2],
+        "skipped": [{"file": f, "reason": r} for f, r in corpus.skipped],  # --skip-bad
         "accuracy": float(res.accuracy),
         "correct": int(correct),
         "queries": n,

@@ -103,6 +103,9 @@ def test_demo_writes_the_corpus_prints_the_evaluation_and_draws_pngs(tmp_path, c
     for name in ("confusion.png", "query_and_match.png"):
         assert (out_dir / name).read_bytes()[:8] == PNG
         assert f"wrote {out_dir / name}" in out
+    report = out_dir / "report.html"  # the HTML report, said so (tests: test_html_report.py)
+    assert f"wrote {report}: open it in a browser" in out
+    assert '"kind":"evaluation"' in report.read_text()
 
 
 # --------------------------------------------------------------------------------- evaluate
@@ -552,3 +555,33 @@ def test_synthesize_rank_must_be_non_negative(capsys):
               "--rank", "-1", "0", "0"])  # fmt: skip
     assert exc.value.code == 2
     assert "--rank: expected an int >= 0, got -1" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------- --skip-bad
+def test_skip_bad_lists_the_bad_files_in_the_report_and_the_json(corpus_dir, tmp_path, capsys):
+    folder = tmp_path / "with-bad"
+    shutil.copytree(corpus_dir, folder)
+    (folder / "more").mkdir()
+    bad = [folder / "more" / "person01_sad.bvh", folder / "person01_extra.bvh"]
+    bad[0].write_text("HIERARCHY\nROOT hips\n")  # a second take of a cell
+    argv = ["evaluate", folder, "--pattern", PATTERN, "--frames", FRAMES, "--quiet",
+            "--out", tmp_path / "o"]  # fmt: skip
+    code, out, err = _run(capsys, *argv)  # the default: stop at the first, named
+    assert code == 1 and err.startswith(f"mocaptensor: {bad[0]}:"), err
+    bad[1].write_text("HIERARCHY\n")  # the only take of an action: it goes too
+    (folder / "person02_sad.bvh").write_text("HIERARCHY\n")  # a cell left without a take
+    code, out, err = _run(capsys, *argv, "--skip-bad")
+    assert code == 1 and "('person02', 'sad') after skipping 3 bad file(s)" in err, err
+    shutil.copy(corpus_dir / "person02_sad.bvh", folder)
+    code, out, err = _run(capsys, *argv, "--skip-bad", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert [s["file"] for s in doc["skipped"]] == [str(p) for p in bad]
+    assert all(s["reason"].startswith(s["file"]) for s in doc["skipped"]), doc["skipped"]
+    assert f"skipped {bad[0]}: " in err and f"skipped {bad[1]}: " in err
+    assert "--skip-bad: 2 bad files left out; the results are over the other 9 takes" in err
+    assert doc["queries"] == 9 and doc["actions"] == 3
+    code, out, err = _run(capsys, "recognize", corpus_dir / "person01_sad.bvh", "--corpus", folder,
+                          "--pattern", PATTERN, "--frames", FRAMES, "--skip-bad", "--json")  # fmt: skip
+    assert code == 0, err
+    assert [s["file"] for s in json.loads(out)["skipped"]] == [str(p) for p in bad]
