@@ -455,6 +455,8 @@ PYBIND11_MODULE(_core, mod) {
     // The one Error class is Python's (mocaptensor/errors.py); keep a reference for raising.
     py::object error = py::module_::import("mocaptensor.errors").attr("Error");
     error_class() = error.inc_ref().ptr();
+    py::object overflow = py::module_::import("mocaptensor.errors").attr("SizeOverflowError");
+    overflow_class() = overflow.inc_ref().ptr();
     mod.attr("Error") = error;
 
     py::dict statuses;

@@ -2,7 +2,8 @@
 //
 // Everything here moves values between Python and C and checks only what is needed to do that
 // safely: the ndim and sizes of arrays (they size the output arrays that the bindings allocate),
-// Python ints that must fit a size_t or a C enum (a too-large one is OverflowError naming the
+// Python ints that must fit a size_t or a C enum (a too-large one is SizeOverflowError, a
+// ValueError and an OverflowError, naming the
 // argument, a negative size ValueError), and mode indices (they pick the output's shape). The
 // ranges of options (floor, tol, ridge, ranks, enum values...) are the C library's to check; its
 // MCT_ERR_INVALID_ARG, MCT_ERR_RANK and MCT_ERR_OVERFLOW come back as ValueError with the
@@ -49,8 +50,15 @@ inline PyObject *&error_class() {
 
 [[noreturn]] inline void raise_value(const std::string &msg) { throw py::value_error(msg); }
 
+// mocaptensor.errors.SizeOverflowError (a ValueError and an OverflowError), taken at module
+// init like error_class().
+inline PyObject *&overflow_class() {
+    static PyObject *cls = nullptr;
+    return cls;
+}
+
 [[noreturn]] inline void raise_overflow(const std::string &msg) {
-    PyErr_SetString(PyExc_OverflowError, msg.c_str());
+    PyErr_SetString(overflow_class() ? overflow_class() : PyExc_OverflowError, msg.c_str());
     throw py::error_already_set();
 }
 

@@ -107,14 +107,19 @@ static void criterion_weights(mct_recognizer *r) {
     }
 }
 
-/* C0 = D x3 U3^T (rows of D against rows of U3^T, on the device), and U3^T, C0, Z and the
+/* C0 = D x3 U3^T (rows of D against rows of U3^T: on the host with host products, else on the
  * weights on the device. */
 static mct_status device_side(mct_recognizer *r, const double *d) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
     size_t t = r->t, K = r->k, r3 = r->r[2], L = r->r[0] * r->r[1] * r3;
-    double *u3t = malloc(t * r3 * sizeof(double));
+    double *u3t = NULL;
     cl_mem db = NULL;
+    if (r->o.products == MCT_PRODUCTS_HOST) /* nothing on the device: C0 by the queries' pass */
+        return mct_pass_over_t(r->u3, t, r3, d, K, r->c0) == 0
+                   ? MCT_OK
+                   : mct_fail(ctx, MCT_ERR_NOMEM, "mct_recognizer_create: malloc failed");
+    u3t = malloc(t * r3 * sizeof(double));
     MCT_CHECK(!u3t, MCT_ERR_NOMEM, "mct_recognizer_create: malloc failed");
     mct_transpose(r->u3, t, r3, u3t);
     MCT_TRY(mct_buffer(ctx, K * t * sizeof(double), d, &db));

@@ -125,6 +125,13 @@ static void pass_worker(void *arg, unsigned tid) {
     free(buf);
 }
 
+int mct_pass_over_t(const double *u3, size_t T, size_t r3, const double *rows, size_t n,
+                    double *proj) {
+    pass_job pj = {u3, rows, T, r3, n, proj, {0, 0}}; /* no BLAS: no run_loop */
+    mct_parallel(mct_num_threads((n + 15) / 16), pass_worker, &pj);
+    return atomic_load(&pj.loop.failed) ? -1 : 0;
+}
+
 /* The one pass over length T: for every query, its coordinates in [U3, rho/beta] (cq, R =
  * r3 + 1 entries, cq[r3] = beta), its inner products with the database's fibres in those
  * coordinates (gq = C0 cq, K entries; NULL: not needed) and |cq|^2 (qq). */
@@ -138,9 +145,8 @@ static mct_status project_queries(mct_recognizer *r, const double *queries, mct_
     if (r->o.products == MCT_PRODUCTS_HOST) {
         /* host products: the whole query stays on the host, and PoCL's worker threads
          * stay idle while the candidate loop's threads run */
-        pass_job pj = {r->u3, queries, T, r3, nq, proj, {0, 0}}; /* no BLAS: no run_loop */
-        mct_parallel(mct_num_threads((nq + 15) / 16), pass_worker, &pj);
-        MCT_CHECK(atomic_load(&pj.loop.failed), MCT_ERR_NOMEM, "mct_recognize: malloc failed");
+        MCT_CHECK(mct_pass_over_t(r->u3, T, r3, queries, nq, proj), MCT_ERR_NOMEM,
+                  "mct_recognize: malloc failed");
     } else {
         MCT_TRY(mct_buffer(ctx, nq * T * sizeof(double), queries, &qbuf));
         MCT_TRY(mct_buffer(ctx, nq * r3 * sizeof(double), NULL, &pb));

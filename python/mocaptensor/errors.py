@@ -8,7 +8,7 @@ everywhere (``mocaptensor.Error is mocaptensor._core.Error``).
 
 from __future__ import annotations
 
-__all__ = ["Error"]
+__all__ = ["Error", "SizeOverflowError"]
 
 
 class Error(RuntimeError):
@@ -37,3 +37,11 @@ class Error(RuntimeError):
 
     def __reduce__(self) -> tuple[type, tuple[int, str, str]]:
         return (type(self), (self.status, self.status_name, self.detail))
+
+
+class SizeOverflowError(ValueError, OverflowError):
+    """A Python integer (a size, an index, an option) too large for the C library.
+
+    A :class:`ValueError` (bad input, like every argument error) that is also an
+    :class:`OverflowError`, the exception Python itself raises for such integers.
+    """

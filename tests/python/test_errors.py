@@ -198,6 +198,11 @@ def test_ints_that_do_not_fit_c_name_the_argument():
         _core.Recognizer(D, 2**31, FAST, 1e-12, 1e-10)
     with pytest.raises(OverflowError, match=r"^ranks\[1\]: \d+ does not fit in a C size_t$"):
         _core.Multilinear(D, (0, 2**64, 0), 1e-10, 1e-6)
+    # a ValueError like every bad argument (issue 14), and still Python's OverflowError
+    with pytest.raises(ValueError, match=r"^pca_rank: \d+ does not fit in a C size_t$") as info:
+        _core.Nearest(X, labels, nearest, 2**64, 0.99)
+    assert isinstance(info.value, OverflowError)
+    assert type(info.value) is mocaptensor.errors.SizeOverflowError
     with pytest.raises(ValueError, match=r"^ranks\[2\]: expected an int >= 0, got -1$"):
         _core.Multilinear(D, (0, 0, -1), 1e-10, 1e-6)
     with pytest.raises(ValueError, match=r"^ranks: expected 3 entries \(r1, r2, r3\), got 2$"):
@@ -232,6 +237,6 @@ def test_value_errors_are_never_runtime_errors():
         lambda: _core.Nearest(np.ones((2, 3)), [0, 1], 2**70, 0, 0.99),
     ]
     for fn in bad:
-        with pytest.raises((ValueError, OverflowError)) as info:
+        with pytest.raises(ValueError) as info:
             fn()
         assert not isinstance(info.value, RuntimeError)

@@ -109,3 +109,26 @@ def test_a_query_beyond_the_databases_magnitude_is_refused():
     D = rng.standard_normal((3, 3, 40))
     with pytest.raises(ValueError, match=r"queries\[0\] has magnitude .* times the database's"):
         mct.recognition_scores(D, 1e300 * rng.standard_normal(40))
+
+
+@pytest.mark.parametrize(
+    "method",
+    ["paper", "multilinear", "nearest", "nearest-mean", "pca", "discriminant", "invariant"],
+)
+def test_every_recognizer_predicts_the_same_at_every_scale(method):
+    # the estimator works at max|X| near 1 (an exact power of two): before, every method but
+    # the paper's answered class 0 for everything at 1e+-300 (invariant even at 1e+-150) or
+    # failed inside LAPACK
+    from mocaptensor.recognition import MotionRecognizer
+
+    rng = np.random.default_rng(5)
+    D = rng.standard_normal((4, 3, 60))
+    X, y, subjects = D.reshape(12, 60), np.tile(np.arange(3), 4), np.repeat(np.arange(4), 3)
+    Q = D[1] + 0.1 * rng.standard_normal((3, 60))
+    want = MotionRecognizer(method=method).fit(X, y, subjects=subjects).predict(Q)
+    assert list(want) == [0, 1, 2]
+    for scale in (1e-300, 1e-150, 1e150, 1e300):
+        m = MotionRecognizer(method=method).fit(X * scale, y, subjects=subjects)
+        assert list(m.predict(Q * scale)) == list(want), scale
+    with pytest.raises(ValueError, match="times the training motions'"):
+        MotionRecognizer(method=method).fit(X, y, subjects=subjects).predict(Q * 1e300)

@@ -117,6 +117,15 @@ def _labelled_takes(
     return X, subjects, labels
 
 
+def _magnitude_scale(x: np.ndarray) -> float:
+    """1, or the power of two that brings max|x| to [1, 2) where it is outside [2^-200, 2^200]
+    (exact: only exponents change, as in the C recognizer's own scaling)."""
+    big = float(np.max(np.abs(x))) if x.size else 0.0
+    if big == 0.0 or 2.0**-200 <= big <= 2.0**200:
+        return 1.0
+    return float(np.ldexp(1.0, -int(np.frexp(big)[1] - 1)))
+
+
 def _label_list(values: Any, n: int, name: str, what: str) -> list:
     """One label per row of X, as a list (a column vector (n, 1) is flattened with a warning)."""
     if not isinstance(values, (list, tuple)) and hasattr(values, "__array__"):
@@ -413,6 +422,11 @@ class MotionRecognizer(ClassifierMixin, BaseEstimator):
             # statistics of these training motions only; queries get the same transform
             self.normalizer_ = copy.deepcopy(self.normalizer).fit(data)
             data = np.ascontiguousarray(self.normalizer_.transform(data), dtype=np.float64)
+        # every method works at max|X| near 1 where X is far from it (issue 14: Grams, distances
+        # and softmaxes under- or overflow at 1e+-300); an exact power of two, 1 elsewhere
+        self.scale_ = _magnitude_scale(data)
+        if self.scale_ != 1.0:
+            data = data * self.scale_
         cls = _unique_sorted(labels)
         ci = {c: k for k, c in enumerate(cls)}
         if not adapter.tensor:
@@ -479,7 +493,15 @@ class MotionRecognizer(ClassifierMixin, BaseEstimator):
         norm = self.__dict__.get("normalizer_")
         if norm is not None:
             q = np.ascontiguousarray(norm.transform(q), dtype=np.float64)
-        return np.asarray(q)
+        scale = self.__dict__.get("scale_", 1.0)
+        q = np.asarray(q) * scale if scale != 1.0 else np.asarray(q)
+        big = float(np.max(np.abs(q))) if q.size else 0.0
+        if big > 2.0**400:
+            raise ValueError(
+                f"X: a query of magnitude {big / scale:.3g} is 2^{int(np.log2(big))} times the "
+                "training motions'; its scores would overflow"
+            )
+        return q
 
     def decision_scores(self, X: ArrayLike) -> np.ndarray:
         """The method's own scores of every query; smallest is best.
