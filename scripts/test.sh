@@ -7,12 +7,11 @@ cmake -S . -B build/c -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build/c -j"$(nproc)" >/dev/null
 (cd build/c && ctest --output-on-failure)
 # The C tests again under AddressSanitizer + UndefinedBehaviorSanitizer (issue 14.5; the
-# suppressions in tests/c/*.supp name PoCL and LLVM frames only); valgrind cannot run them, and
-# test_recognize* (3.5 min under ASan, more than the step's budget) are left to the plain build.
+# suppressions in tests/c/*.supp name PoCL and LLVM frames only); valgrind cannot run them.
 cmake -S . -B build/c-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMCT_SANITIZE=ON \
   -DMCT_BUILD_BENCHMARKS=OFF -DMCT_INSTALL=OFF >/dev/null
 cmake --build build/c-asan -j"$(nproc)" >/dev/null
-(cd build/c-asan && OPENBLAS_NUM_THREADS=1 ctest --output-on-failure -E "valgrind|c_recognize" \
+(cd build/c-asan && OPENBLAS_NUM_THREADS=1 ctest --output-on-failure -E "valgrind" \
   --timeout 300)
 if [ -d tests/python ] && [ -f pyproject.toml ]; then
   "$PYTHON" -m pip install --quiet --disable-pip-version-check --no-build-isolation \

@@ -112,6 +112,12 @@ def _seconds(t0: float) -> str:
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
     """``evaluate`` with auto (nested selection) or --train / --test (cross-corpus)."""
+    given = [flag for flag, value in (("--report", args.report), ("--markdown", args.markdown),
+             ("--scheduler", getattr(args, "scheduler", None)),
+             ("--workers", getattr(args, "workers", None))) if value is not None]  # fmt: skip
+    if given:  # refused, not ignored: these modes do not write or distribute them yet
+        return _usage(f"{', '.join(given)}: not available with --features auto, --method auto "
+                      "or --train/--test")  # fmt: skip
     if args.train or args.test:
         if not (args.train and args.test) or args.corpus:
             return _usage("give --train CORPUS and --test CORPUS, and no CORPUS")

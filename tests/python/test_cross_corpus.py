@@ -167,3 +167,12 @@ def test_cli_recognize_with_a_map_answers_in_the_files_names(corpora, capsys):
     by_file = dict(zip(sorted(p for p in map(str, test.glob("*.bvh")) if "angry" not in p),
                        [back[p] for p in pred]))  # fmt: skip
     assert {d["file"]: d["predicted"] for d in doc["predictions"]} == by_file
+
+
+@pytest.mark.parametrize("flag", [["--report", "r.html"], ["--markdown", "t.md"], ["--workers", "2"]])
+def test_options_these_modes_do_not_support_are_refused_not_ignored(tmp_path, flag, capsys):
+    rc = main(["evaluate", "demo", "--features", "auto", "--quiet", "--out",
+               str(tmp_path / "out"), *flag])  # fmt: skip
+    assert rc == 2
+    assert f"{flag[0]}: not available with --features auto" in capsys.readouterr().err
+    assert not (tmp_path / "r.html").exists() and not (tmp_path / "t.md").exists()

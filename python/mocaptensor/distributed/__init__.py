@@ -28,9 +28,9 @@ chunk uses one fold's recognizer). :data:`TASK_OVERHEAD_S` is the scheduler's co
 ``benchmarks/bench_distributed.py``); ``b`` is what a chunk of leave-one-subject-out may pay
 before its queries, the fold's recognizer built on a worker that has not got it (timed by the
 probe). For the paper's method a build costs a few queries, so a fold's queries usually make one
-task, run in one batch as in one process; chunks that split a fold move the scores (not the
-predictions) by rounding, about 1e-12 relative, since the C library projects a batch of queries
-in one product.
+task, run in one batch as in one process; chunks that split a fold leave the scores bitwise
+the same, since the C library's scores do not depend on which queries share a batch
+(tests/python/test_determinism.py).
 
 **Threads.** A task sets ``MCT_NUM_THREADS`` to its worker's thread count (the C library's
 candidate loop reads it at every call) and OpenBLAS to one thread (a nanny-started worker already

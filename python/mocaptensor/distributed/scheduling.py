@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from distributed import Client, Future
 
-#: Cost of one task in seconds on the cluster (scheduler, worker and a small result's transfer):
-#: a few times Dask's own figure of about 1 ms a task. benchmarks/bench_distributed.py measures
-#: it ("overhead per task"); on the 2-core machine under a load of ~19 it gave 44 to 211 ms, so
-#: the value wants an idle measurement (a larger value only makes larger chunks).
-TASK_OVERHEAD_S = 3e-3
+#: Cost of one task in seconds on the cluster (scheduler, worker and a small result's transfer),
+#: as benchmarks/bench_distributed.py measured it on the idle 2-core machine on 2026-12-17: 7.3 ms
+#: for an empty task, 15.5 ms for a chunk of one query against one chunk of 400 (this value; a
+#: larger value only makes larger chunks).
+TASK_OVERHEAD_S = 15.5e-3
 #: Largest share of a task's time that scheduling may take (the chunks are sized for it).
 OVERHEAD_SHARE = 0.05
 #: Seconds to wait for a scheduler before :func:`cluster` gives up.
