@@ -34,16 +34,20 @@ mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_
 }
 
 mct_status mct_check_queries(mct_context *ctx, const double *queries, size_t q, size_t t,
-                             const char *fn) {
+                             double *max_abs, const char *fn) {
     if (!queries) return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: queries is NULL", fn);
     if (q == 0) return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: no queries (Q = 0)", fn);
     size_t n;
     if (mct_mul_overflows(q, t, &n) || n > SIZE_MAX / sizeof(double))
         return mct_fail(ctx, MCT_ERR_OVERFLOW, "%s: queries (%zu x %zu) overflow", fn, q, t);
-    for (size_t e = 0; e < n; e++)
+    double big = 0; /* one pass: finite, and the largest magnitude */
+    for (size_t e = 0; e < n; e++) {
         if (!isfinite(queries[e]))
             return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: queries[%zu, %zu] is not finite", fn,
                             e / t, e % t);
+        big = fmax(big, fabs(queries[e]));
+    }
+    if (max_abs) *max_abs = big;
     return MCT_OK;
 }
 

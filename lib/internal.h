@@ -242,9 +242,9 @@ mct_status mct_check_create(mct_context *ctx, int has_out, const double *d, size
 mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
                               const char *fn);
 /* Q queries of length t: not NULL, Q > 0, Q t doubles fit, every entry finite; the error
- * names fn. */
+ * names fn. *max_abs (when not NULL) is the largest |entry|, from the same pass. */
 mct_status mct_check_queries(mct_context *ctx, const double *queries, size_t q, size_t t,
-                             const char *fn);
+                             double *max_abs, const char *fn);
 
 /* The truncated HOSVD of a database, D ~ Z x1 U1 x2 U2 x3 U3 (SVD route). */
 typedef struct {

@@ -181,7 +181,7 @@ static mct_status project_queries(mct_multilinear *ml, const double *queries, si
     mct_status st = MCT_OK;
     size_t T = ml->t, r3 = ml->r[2];
     double *rho = NULL, *y, *off;
-    MCT_TRY(mct_check_queries(ctx, queries, q, T, fn));
+    MCT_TRY(mct_check_queries(ctx, queries, q, T, NULL, fn));
     y = *y_out = malloc(q * r3 * sizeof(double));
     off = *off_out = malloc(q * sizeof(double));
     MCT_CHECK(!y || !off, MCT_ERR_NOMEM, "%s: malloc for %zu queries failed", fn, q);

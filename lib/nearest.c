@@ -256,7 +256,7 @@ mct_status mct_nearest_classify(mct_nearest *nn, const double *queries, size_t q
     size_t P = nn->p, L = nn->len, T = nn->t;
     double *coef = NULL, *ip = NULL;
     const double *a = queries;
-    MCT_TRY(mct_check_queries(ctx, queries, q, T, "mct_nearest_classify"));
+    MCT_TRY(mct_check_queries(ctx, queries, q, T, NULL, "mct_nearest_classify"));
     ip = malloc(q * P * sizeof(double));
     MCT_CHECK(!ip, MCT_ERR_NOMEM, "mct_nearest_classify: malloc(%zu x %zu) failed", q, P);
     if (nn->method == MCT_METHOD_PCA) {

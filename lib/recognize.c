@@ -257,18 +257,21 @@ mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, dou
     size_t K = r->k, T = r->t;
     double *scaled = NULL;
     MCT_CHECK(!scores, MCT_ERR_INVALID_ARG, "mct_recognize: scores is NULL");
-    MCT_TRY(mct_check_queries(ctx, queries, q, T, "mct_recognize"));
+    double big = 0;
+    MCT_TRY(mct_check_queries(ctx, queries, q, T, &big, "mct_recognize"));
     MCT_CHECK(K > SIZE_MAX / q || q * K > SIZE_MAX / sizeof(double), MCT_ERR_OVERFLOW,
               "mct_recognize: scores (%zu x %zu) overflow", q, K);
     /* the database's scale (magnitude_scale); a query whose scaled magnitude is past 2^400 has
-     * no meaningful score against this database (its cores would overflow): refused */
-    for (size_t i = 0; i < q; i++) {
-        double big = 0;
-        for (size_t e = 0; e < T; e++) big = fmax(big, fabs(queries[i * T + e]));
-        MCT_CHECK(big * r->scale > 0x1p400, MCT_ERR_INVALID_ARG,
+     * no meaningful score against this database (its cores would overflow): refused. The
+     * check pass gave the largest magnitude of all; only past the limit is the first such
+     * query looked for, to name it. */
+    for (size_t i = 0; big * r->scale > 0x1p400 && i < q; i++) {
+        double bi = 0;
+        for (size_t e = 0; e < T; e++) bi = fmax(bi, fabs(queries[i * T + e]));
+        MCT_CHECK(bi * r->scale > 0x1p400, MCT_ERR_INVALID_ARG,
                   "mct_recognize: queries[%zu] has magnitude %g, 2^%d times the database's; "
                   "its scores would overflow",
-                  i, big, ilogb(big * r->scale));
+                  i, bi, ilogb(bi * r->scale));
     }
     if (r->scale != 1.0) {
         scaled = malloc(q * T * sizeof(double));

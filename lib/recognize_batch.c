@@ -489,11 +489,15 @@ cleanup:
 mct_status mct_compressed_scores(mct_recognizer *r, const double *queries, size_t nq,
                                  double *scores) {
     mct_status st = MCT_OK;
-    size_t K = r->k, T = r->t, R = r->r[2] + 1;
-    size_t per = K * ((r->r[0] * r->n + r->r[0] * r->r[1] + r->r[2] + 1) * R +
-                      r->r[0] * r->r[1] * r->r[2] + r->r[0] * r->m + r->r[1] * r->n);
-    size_t chunk = per ? (32u << 20) / per : nq;
-    if (chunk == 0) chunk = 1;
+    size_t K = r->k, T = r->t;
+    /* doubles per query (in floating point: no product can wrap), and so the chunk of queries
+     * whose arrays take about 32 MiB; every size of batch_scores is at most a chunk's (nq K
+     * R < 32 Mi, or one query's, whose arrays are a few times the recognizer's own) */
+    double r1 = (double)r->r[0], r2 = (double)r->r[1], r3 = (double)r->r[2], R = r3 + 1;
+    double per = (double)K * ((r1 * (double)r->n + r1 * r2 + R) * R + r1 * r2 * r3 +
+                              r1 * (double)r->m + r2 * (double)r->n);
+    double fit = per > 0 ? floor((double)(32u << 20) / per) : (double)nq;
+    size_t chunk = fit < 1 ? 1 : fit >= (double)nq ? nq : (size_t)fit;
     for (size_t i = 0; i < nq && st == MCT_OK; i += chunk) {
         size_t n = nq - i < chunk ? nq - i : chunk;
         st = batch_scores(r, queries + i * T, n, scores + i * K);

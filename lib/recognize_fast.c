@@ -83,9 +83,15 @@ static void setup_worker(void *arg, unsigned tid) {
 static mct_status downdate_setup(mct_recognizer *r) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
-    size_t K = r->k, r3 = r->r[2], ucols = r3 < K ? K : r3;
-    double *a = malloc(K * r3 * sizeof(double)), *u = malloc(K * ucols * sizeof(double));
-    double *vt = malloc(r3 * r3 * sizeof(double)), *superb = malloc(r3 * sizeof(double));
+    size_t K = r->k, r3 = r->r[2], ucols = r3 < K ? K : r3, ubytes;
+    mct_blas_region region = {0, 0};
+    double *a = NULL, *u = NULL, *vt = NULL, *superb = NULL;
+    MCT_CHECK(mct_bytes_overflow(K, ucols, sizeof(double), &ubytes), MCT_ERR_OVERFLOW,
+              "mct_recognizer_create: the fast path's %zu x %zu left vectors overflow", K, ucols);
+    a = malloc(K * r3 * sizeof(double));
+    u = malloc(ubytes);
+    vt = malloc(r3 * r3 * sizeof(double));
+    superb = malloc(r3 * sizeof(double));
     r->vc = malloc(K * r3 * sizeof(double));
     r->sc = malloc(r3 * sizeof(double));
     r->wc = malloc(r3 * r3 * sizeof(double));
@@ -96,6 +102,11 @@ static mct_status downdate_setup(mct_recognizer *r) {
      * from 18.9 s (dgesvd's QR iteration) to 17.5 s (machine A). dgesdd can fail to converge
      * (info > 0) where dgesvd does not; then dgesvd runs on a fresh copy. */
     memcpy(a, r->c0, K * r3 * sizeof(double));
+    region = mct_blas_enter(1); /* room for OpenBLAS's buffer (headroom.c) */
+    if (!region.granted) {
+        st = mct_blas_nomem(ctx, "mct_recognizer_create");
+        goto cleanup;
+    }
     lapack_int info =
         LAPACKE_dgesdd(LAPACK_ROW_MAJOR, 'A', (lapack_int)K, (lapack_int)r3, a, (lapack_int)r3,
                        r->sc, u, (lapack_int)ucols, vt, (lapack_int)r3);
@@ -105,6 +116,8 @@ static mct_status downdate_setup(mct_recognizer *r) {
                               (lapack_int)r3, a, (lapack_int)r3, r->sc, u, (lapack_int)ucols, vt,
                               (lapack_int)r3, superb);
     }
+    mct_blas_leave(region);
+    region.counted = 0;
     MCT_CHECK(info != 0, MCT_ERR_LAPACK,
               "mct_recognizer_create: the SVD (LAPACKE_dgesdd, then dgesvd) of the database's "
               "T-mode coordinates (%zu x %zu) failed (info %d)",
@@ -118,6 +131,7 @@ static mct_status downdate_setup(mct_recognizer *r) {
     for (size_t e = 0; e < r3; e++)
         for (size_t i = 0; i < r3; i++) r->wc[e * r3 + i] = vt[i * r3 + e];
 cleanup:
+    mct_blas_leave(region);
     free(a);
     free(u);
     free(vt);
@@ -129,15 +143,23 @@ cleanup:
 static mct_status fast_grams(mct_recognizer *r) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
-    size_t M = r->m, N = r->n, K = r->k, r3 = r->r[2];
-    r->gf = malloc(K * K * sizeof(double));
+    size_t M = r->m, N = r->n, K = r->k, r3 = r->r[2], bytes;
+    MCT_CHECK(mct_bytes_overflow(K, K, sizeof(double), &bytes), MCT_ERR_OVERFLOW,
+              "mct_recognizer_create: the fast path's K x K Gram (K = %zu) overflows", K);
+    r->gf = malloc(bytes);
     r->g1 = calloc(M * M, sizeof(double));
     r->g2 = calloc(N * N, sizeof(double));
     MCT_CHECK(!r->gf || !r->g1 || !r->g2, MCT_ERR_NOMEM,
               "mct_recognizer_create: malloc for the fast path's Gram matrices (K = %zu) failed",
               K);
+    mct_blas_region region = mct_blas_enter(1); /* room for OpenBLAS's buffer (headroom.c) */
+    if (!region.granted) {
+        st = mct_blas_nomem(ctx, "mct_recognizer_create");
+        goto cleanup;
+    }
     cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)K, (int)K, (int)r3, 1.0, r->c0,
                 (int)r3, r->c0, (int)r3, 0.0, r->gf, (int)K);
+    mct_blas_leave(region);
     for (size_t i = 0; i < M; i++)
         for (size_t i2 = 0; i2 < M; i2++)
             for (size_t j = 0; j < N; j++) r->g1[i * M + i2] += r->gf[(i * N + j) * K + i2 * N + j];
@@ -153,11 +175,15 @@ cleanup:
 static mct_status bases_setup(mct_recognizer *r) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
-    size_t K = r->k, r3 = r->r[2];
+    size_t K = r->k, r3 = r->r[2], kk, qbytes, pbytes;
     double *pk = NULL;
+    MCT_CHECK(mct_mul_overflows(K, K, &kk) || mct_bytes_overflow(kk, r3, sizeof(double), &pbytes) ||
+                  mct_bytes_overflow(K * r3, r3, sizeof(double), &qbytes),
+              MCT_ERR_OVERFLOW,
+              "mct_recognizer_create: the fast path's %zu bases (r3 = %zu) overflow", K, r3);
     r->lk = calloc(K * r3, sizeof(double));
-    r->qk = malloc(K * r3 * r3 * sizeof(double));
-    pk = malloc(K * K * r3 * sizeof(double));
+    r->qk = malloc(qbytes);
+    pk = malloc(pbytes);
     MCT_CHECK(!r->lk || !r->qk || !pk, MCT_ERR_NOMEM,
               "mct_recognizer_create: malloc for the fast path's %zu bases failed", K);
     size_t rows = K - 1, ns = rows < r3 ? rows : r3;
@@ -171,9 +197,15 @@ static mct_status bases_setup(mct_recognizer *r) {
     int failed = atomic_load(&job.loop.failed);
     MCT_CHECK(failed, MCT_ERR_LAPACK,
               "mct_recognizer_create: LAPACKE_dgesvd of the database without one fibre failed");
+    mct_blas_region region = mct_blas_enter(1); /* room for OpenBLAS's buffer (headroom.c) */
+    if (!region.granted) {
+        st = mct_blas_nomem(ctx, "mct_recognizer_create");
+        goto cleanup;
+    }
     for (size_t k = 0; k < K; k++)
         cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)K, (int)r3, (int)r3, 1.0, r->c0,
                     (int)r3, r->qk + k * r3 * r3, (int)r3, 0.0, pk + k * K * r3, (int)r3);
+    mct_blas_leave(region);
     if (r->o.products == MCT_PRODUCTS_HOST) {
         r->pk = pk;
         pk = NULL;

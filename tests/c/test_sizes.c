@@ -55,7 +55,7 @@ static void calls(mct_context *ctx) {
     CHECK(r == NULL, "no recognizer");
     mct_multilinear *ml = NULL;
     EXPECT(mct_multilinear_create(ctx, x, SIZE_MAX, 2, 2, NULL, &ml), MCT_ERR_OVERFLOW);
-    EXPECT(mct_check_queries(ctx, x, SIZE_MAX / 4, 8, "test"), MCT_ERR_OVERFLOW);
+    EXPECT(mct_check_queries(ctx, x, SIZE_MAX / 4, 8, NULL, "test"), MCT_ERR_OVERFLOW);
 }
 
 /* In a child with `extra` bytes of address space beside what it maps now: the OpenBLAS

@@ -109,6 +109,12 @@ def test_a_query_beyond_the_databases_magnitude_is_refused():
     D = rng.standard_normal((3, 3, 40))
     with pytest.raises(ValueError, match=r"queries\[0\] has magnitude .* times the database's"):
         mct.recognition_scores(D, 1e300 * rng.standard_normal(40))
+    # the one pass over the queries finds the largest; the error still names the query
+    Q = np.stack([D[0, 0], D[1, 1], 1e300 * rng.standard_normal(40), 1e300 * D[2, 2]])
+    with pytest.raises(ValueError, match=r"queries\[2\] has magnitude"):
+        mct.recognition_scores(D, Q)
+    E = mct.recognition_scores(D * 1e-300, Q[:2] * 1e-300)
+    np.testing.assert_allclose(E, mct.recognition_scores(D, Q[:2]), rtol=1e-8, atol=1e-12)
 
 
 @pytest.mark.parametrize(
