@@ -58,7 +58,11 @@ def _takes(text: str, args: argparse.Namespace, workdir: Path) -> Takes:
         if not subjects:
             raise ValueError(f"corpus {text!r}: no subject after ':'")
     if name == "demo":
+        from .features import FeatureSpec
+        from .limits import check_demo_corpus
+
         folder = workdir / f"demo-{len(list(workdir.iterdir()))}"
+        check_demo_corpus(args.people, FeatureSpec(), workdir)  # before the files (issue 14.3)
         write_corpus(folder, n_people=args.people, seed=args.seed)
         takes = read_takes(folder, pattern="{subject}_{action}.bvh")
     elif name in _NAMED:

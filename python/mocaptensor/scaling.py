@@ -226,6 +226,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="folder for benchmark.csv and benchmark.png (default: benchmark-output)")
 
 
+def _check_sizes(args: argparse.Namespace) -> None:
+    """SizeLimitError (mocaptensor.limits) naming the largest row of the sweep that would not
+    fit in memory: its takes and queries (twice each, as built) and the largest model."""
+    from .features import FeatureSpec, feature_channels
+    from .limits import check_bytes, model_bytes
+    from .mocap.large_corpus import synthesize_take
+
+    channels = len(feature_channels(synthesize_take(0, 0, 1, n_frames=2), FeatureSpec(n_frames=2)))
+    nq = max([args.queries, *args.batch]) * max(1, 2 * max(args.workers))
+    m, n, f = max(args.people), max(args.manners), max(args.frames)
+    t = channels * f
+    need = 16 * (m * n + nq) * t + max(model_bytes(x, m, n, t, m * n) for x in args.methods)
+    check_bytes(f"--people {m} --manners {n} --frames {f} with {nq} queries", need,
+                f" for T = {t} features")  # fmt: skip
+
+
 def run(args: argparse.Namespace) -> int:
     """``mocaptensor benchmark``: the sweep, its table, CSV and plot."""
     from .reports import check_outputs, write_csv
@@ -237,6 +253,7 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--{name}: expected ints >= 1, got {values}")
     if min(args.workers) < 0 or min(args.manners) < 2 or min(args.people) < 2:
         raise ValueError("--workers >= 0, --people >= 2 and --manners >= 2 are required")
+    _check_sizes(args)
     stated = machine()
     print(f"machine: {stated}")
     rows = sweep(args.people, args.manners, args.frames, args.batch, args.workers, args.methods,

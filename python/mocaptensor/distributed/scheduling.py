@@ -72,6 +72,9 @@ def cluster(
         return
     if workers is None or workers < 1:
         raise ValueError(f"workers: expected an int >= 1, got {workers}")
+    from ..limits import check_workers
+
+    check_workers(workers)  # before any process starts
     with LocalCluster(
         n_workers=workers,
         threads_per_worker=1,
@@ -167,6 +170,8 @@ def _map_chunks(
     """
     from distributed import as_completed
 
+    if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1):
+        raise ValueError(f"chunk_size: expected an int >= 1 or None, got {chunk!r}")
     bar = _bar(sum(sizes), progress, desc, unit)
     pending: dict[Future, tuple[int, int, int]] = {}
     start = [0] * len(sizes)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..mocap.motion import Motion, channel_kind, euler_to_matrix, rotation_about
@@ -103,6 +105,31 @@ def _angle_data(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
 
 
 
+def _unit_geometry(motion: Motion) -> Motion:
+    """`motion`, or where its largest length (offset, end site, position channel) is outside
+    [2^-200, 2^200] the same motion with every length times the power of two that brings it to
+    [1, 2): exact, and the positions over the total bone length are unchanged (issue 14.2:
+    features of skeletons scaled by 1e-300 to 1e300). ValueError for a non-finite length."""
+    sk = motion.skeleton
+    cols = [c for c, name in enumerate(motion.channels)
+            if channel_kind(name.rsplit(".", 1)[1])[0] == "position"]  # fmt: skip
+    lengths = [np.abs(j.offset) for j in sk.joints] + [np.abs(e) for j in sk.joints
+                                                      for e in j.end_sites]  # fmt: skip
+    big = max(float(np.max(x)) for x in [*lengths, np.abs(motion.frames[:, cols]), np.zeros(1)])
+    if not np.isfinite(big):
+        raise ValueError(f"positions: the skeleton's offsets or position channels are not "
+                         f"finite (largest {big}): out of float64's range")  # fmt: skip
+    if big == 0.0 or 2.0**-200 <= big <= 2.0**200:
+        return motion
+    f = float(np.ldexp(1.0, -int(np.frexp(big)[1] - 1)))
+    joints = [replace(j, offset=j.offset * f, end_sites=[e * f for e in j.end_sites])
+              for j in sk.joints]  # fmt: skip
+    frames = motion.frames.copy()
+    frames[:, cols] *= f
+    return Motion(motion.channels, frames, motion.frame_rate, replace(sk, joints=joints),
+                  motion.source)  # fmt: skip
+
+
 def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
     """(F, D) joint positions relative to the heading joint, heading removed, over body size.
 
@@ -110,13 +137,14 @@ def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.nda
     has no orientation to take a heading from (``heading=None`` is required) and its size is the
     first frame's sum of the points' distances from their centroid."""
     sk = motion.skeleton
-    pos = motion.positions()
+    pos = _unit_geometry(motion).positions()  # lengths near 1: no norm under- or overflows
     first = pos[0]
     if any(j.parent >= 0 for j in sk.joints):
         size = sum(float(np.linalg.norm(first[i] - first[j.parent]))
                    for i, j in enumerate(sk.joints) if j.parent >= 0)  # fmt: skip
         if not size > 0:
-            raise ValueError("positions: the skeleton's bones have zero total length")
+            raise ValueError("positions: the skeleton's bones have zero total length (at "
+                             "float64's resolution of its largest offset or translation)")
     else:
         if spec.heading is not None:
             raise ValueError(

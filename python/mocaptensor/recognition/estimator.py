@@ -30,6 +30,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_data
 
+from ..limits import check_model, query_chunk
 from ..options import CRITERIA, PATHS, choose, ranks3
 from .methods import ADAPTERS, Adapter
 
@@ -428,6 +429,9 @@ class MotionRecognizer(ClassifierMixin, BaseEstimator):
         if self.scale_ != 1.0:
             data = data * self.scale_
         cls = _unique_sorted(labels)
+        # the database (or the takes' model) is estimated before it is built (issue 14.3)
+        check_model(self.method, len(dict.fromkeys(people or [])), len(cls), data.shape[1], n,
+                    self.path)  # fmt: skip
         ci = {c: k for k, c in enumerate(cls)}
         if not adapter.tensor:
             if people is not None:
@@ -554,8 +558,25 @@ class MotionRecognizer(ClassifierMixin, BaseEstimator):
         return self._adapter.signatures(self._get_recognizer(), self._queries(X))
 
     def _best(self, X: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """(scores, best) of the queries X, in chunks of queries where all at once would not
+        fit in memory (mocaptensor.limits.query_chunk: SizeLimitError where one would not)."""
         self._check_fitted()
-        return self._run(self._queries(X))
+        x = X if isinstance(X, np.ndarray) else None
+        if x is None or x.ndim != 2 or x.shape[1] != self.n_features_in_:
+            return self._run(self._queries(X))  # validated there (a 1-d X is one query)
+        n = x.shape[0]
+        step = query_chunk(self, n, x.shape[1])
+        if step >= n:
+            return self._run(self._queries(x))
+        scores: np.ndarray | None = None
+        best = np.empty((n, 2), dtype=np.int64)
+        for a in range(0, n, step):
+            part, part_best = self._run(self._queries(x[a : a + step]))
+            if scores is None:
+                scores = np.empty((n, *part.shape[1:]), dtype=part.dtype)
+            scores[a : a + step], best[a : a + step] = part, part_best
+        assert scores is not None
+        return scores, best
 
     def predict(self, X: ArrayLike) -> np.ndarray:
         """Recognized action of each feature vector.

@@ -7,6 +7,7 @@ from numpy.typing import ArrayLike
 
 from .._core import Recognizer
 from ..device import Context
+from ..limits import check_queries
 from ..options import CRITERIA, PATHS, choose
 from ..tensor import _real
 
@@ -69,13 +70,17 @@ def recognition_scores(
         For an unknown ``criterion`` or ``path``, a bad shape, or a number out of range (the C
         library's detail, e.g. ``"recognizer: floor -1 is not in [0, 1)"``).
     """
+    D, queries = _real(D, "D"), _real(queries, "queries")
+    if D.ndim == 3 and queries.ndim in (1, 2):  # the sizes before the work (issue 14.3)
+        m, n, t = D.shape
+        check_queries("recognition_scores", m, n, t, 1 if queries.ndim == 1 else len(queries))
     rec = Recognizer(
-        _real(D, "D"),
+        D,
         choose(CRITERIA, criterion, "criterion"),
         choose(PATHS, path, "path"),
         float(floor),
         float(rank_tol),
         context,
     )
-    scores, _ = rec.recognize(_real(queries, "queries"))
+    scores, _ = rec.recognize(queries)
     return scores
