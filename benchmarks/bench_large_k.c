@@ -25,27 +25,6 @@
 static uint64_t g_s = 0x12345678abcdefull;
 static double urand(void) { return xorshift(&g_s); }
 
-/* smooth per-person and per-action signals plus noise (as bench_recognize.c); the last row
- * is the query, a new person doing action 0 */
-static double *database(size_t m, size_t n, size_t t) {
-    double *d = malloc((m * n + 1) * t * sizeof(double));
-    double *pa = malloc((m + 1) * 3 * sizeof(double)), *aa = malloc(n * 3 * sizeof(double));
-    for (size_t k = 0; k < (m + 1) * 3; k++) pa[k] = urand();
-    for (size_t k = 0; k < n * 3; k++) aa[k] = urand();
-    for (size_t cell = 0; cell <= m * n; cell++) {
-        size_t i = cell < m * n ? cell / n : m, j = cell < m * n ? cell % n : 0;
-        for (size_t s = 0; s < t; s++) {
-            double x = 6.283185307179586 * (double)s / (double)t;
-            d[cell * t + s] = (1 + 0.3 * pa[i * 3]) * sin((double)(j + 1) * x + aa[j * 3]) +
-                              0.3 * sin(2 * x + pa[i * 3 + 1]) + 0.2 * aa[j * 3 + 1] +
-                              0.05 * urand();
-        }
-    }
-    free(pa);
-    free(aa);
-    return d;
-}
-
 /* one query on path p: its scores into e, argmin into b, the query's seconds returned */
 static double run(mct_context *ctx, const double *d, size_t m, size_t n, size_t t, mct_path p,
                   double *e, size_t b[2], double ph[4], double *create) {
@@ -72,31 +51,23 @@ static double run(mct_context *ctx, const double *d, size_t m, size_t n, size_t 
 /* the product alone (transposed, as the route runs it: Z^T = V A^T with A^T n x L): multipole
  * vs one dgemm, best of 3 each, and their max difference */
 static int product_bench(size_t n, size_t L) {
-    double *d = malloc(n * sizeof(double)), *z = malloc(n * sizeof(double));
-    double *sig = malloc(n * sizeof(double)), *v = malloc(n * n * sizeof(double));
-    double *va = malloc(n * n * sizeof(double)), *s = malloc(n * sizeof(double));
-    double *work = malloc(mct_rank1_svd_work(n) * sizeof(double));
-    size_t *iwork = malloc(3 * n * sizeof(size_t));
+    bench_downdate p = bench_downdate_create(n);
     double *a = malloc(L * n * sizeof(double)), *zf = malloc(L * n * sizeof(double));
     double *zd = malloc(L * n * sizeof(double));
     for (size_t i = 0; i < n; i++) {
-        d[i] = pow(10.0, 3.0 * (double)i / (double)(n - 1)) * (1 + 0.1 / (double)n * urand());
-        z[i] = urand() + 0.6;
+        p.d[i] = pow(10.0, 3.0 * (double)i / (double)(n - 1)) * (1 + 0.1 / (double)n * urand());
+        p.z[i] = urand() + 0.6;
     }
     for (size_t e = 0; e < L * n; e++) a[e] = urand();
-    if (mct_rank1_svd_ex(n, d, z, INFINITY, 1, sig, v, 1, NULL, work, iwork) != 0) return 1;
-    for (size_t c = 0; c < n; c++) {
-        s[c] = sig[n - 1 - c];
-        memcpy(va + c * n, v + (n - 1 - c) * n, n * sizeof(double));
-    }
+    if (bench_downdate_solve(&p, INFINITY) != 0) return 1;
     double tf = 1e30, td = 1e30;
     int how = -1;
     for (int rep = 0; rep < 3; rep++) {
         double t0 = now();
-        how = mct_cauchy_product(L, n, n - 1, a, L, d, s, va, n, v, sig[0], zf, L);
+        how = mct_cauchy_product(L, n, n - 1, a, L, p.d, p.s, p.va, n, p.v, p.sig[0], zf, L);
         double t1 = now();
-        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)n - 1, (int)L, (int)n, 1.0, va,
-                    (int)n, a, (int)L, 0.0, zd, (int)L);
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)n - 1, (int)L, (int)n, 1.0,
+                    p.va, (int)n, a, (int)L, 0.0, zd, (int)L);
         double t2 = now();
         if (t1 - t0 < tf) tf = t1 - t0;
         if (t2 - t1 < td) td = t2 - t1;
@@ -111,7 +82,7 @@ static int product_bench(size_t n, size_t L) {
            "max |diff| %.2e of max |Z| %.2e\n",
            L, n, how == 1 ? "multipole" : "FELL BACK to dgemm", tf * 1e3, td * 1e3, tf / td, mx,
            mz);
-    free(d), free(z), free(sig), free(v), free(va), free(s), free(work), free(iwork);
+    bench_downdate_destroy(&p);
     free(a), free(zf), free(zd);
     return 0;
 }
@@ -136,7 +107,7 @@ int main(int argc, char **argv) {
     }
     mct_context *ctx = bench_context();
     size_t M = (size_t)m, N = (size_t)n, T = (size_t)t, K = M * N;
-    double *d = database(M, N, T), *e0 = malloc(K * sizeof(double)),
+    double *d = bench_database(&g_s, M, N, T, 1), *e0 = malloc(K * sizeof(double)),
            *e1 = malloc(K * sizeof(double));
     double ph[4], cr;
     size_t b0[2], b1[2];
@@ -157,11 +128,7 @@ int main(int argc, char **argv) {
         setenv("MCT_CAUCHY_MIN", "0", 1);
         used0 = mct_cauchy_products_done();
         double tc = run(ctx, d, M, N, T, MCT_PATH_FAST, e1, b1, ph, &cr);
-        double mx = 0;
-        for (size_t k = 0; k < K; k++) {
-            double x = fabs(e1[k] - e0[k]) / fabs(e0[k]);
-            if (x > mx || x != x) mx = x;
-        }
+        double mx = bench_max_rel(e1, e0, K);
         printf("M=%zu N=%zu K=%zu T=%zu fast (MCT_CAUCHY_MIN=0): %.1f ms per query "
                "[pass %.1f, updates %.1f, products %.1f, compare %.1f ms]; %zu multipole "
                "products; multipole/dgemm %.3f; max rel diff of E %.3g; argmin (%zu, %zu) "
@@ -172,11 +139,7 @@ int main(int argc, char **argv) {
     }
     if (svd) {
         double ts = run(ctx, d, M, N, T, MCT_PATH_SVD, e1, b1, ph, &cr);
-        double mx = 0;
-        for (size_t k = 0; k < K; k++) {
-            double x = fabs(e0[k] - e1[k]) / fabs(e1[k]);
-            if (x > mx || x != x) mx = x;
-        }
+        double mx = bench_max_rel(e0, e1, K);
         printf("svd path: %.1f ms per query; fast/svd %.3f; max rel diff of E over %zu cells "
                "%.3g; argmin fast (%zu, %zu) svd (%zu, %zu) %s\n",
                ts * 1e3, tf / ts, K, mx, b0[0], b0[1], b1[0], b1[1],

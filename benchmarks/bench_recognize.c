@@ -22,26 +22,6 @@
 static uint64_t g_s = 0x12345678abcdefull;
 static double urand(void) { return xorshift(&g_s); }
 
-/* smooth per-person and per-action signals plus noise (like benchmarks/peers.py) */
-static double *database(size_t m, size_t n, size_t t, size_t extra) {
-    double *d = malloc((m * n + extra) * t * sizeof(double));
-    double *pa = malloc((m + 1) * 3 * sizeof(double)), *aa = malloc(n * 3 * sizeof(double));
-    for (size_t k = 0; k < (m + 1) * 3; k++) pa[k] = urand();
-    for (size_t k = 0; k < n * 3; k++) aa[k] = urand();
-    for (size_t cell = 0; cell < m * n + extra; cell++) {
-        size_t i = cell < m * n ? cell / n : m, j = cell < m * n ? cell % n : (cell - m * n) % n;
-        for (size_t s = 0; s < t; s++) {
-            double x = 6.283185307179586 * (double)s / (double)t;
-            d[cell * t + s] = (1 + 0.3 * pa[i * 3]) * sin((double)(j + 1) * x + aa[j * 3]) +
-                              0.3 * sin(2 * x + pa[i * 3 + 1]) + 0.2 * aa[j * 3 + 1] +
-                              0.05 * urand();
-        }
-    }
-    free(pa);
-    free(aa);
-    return d; /* the last `extra` rows are queries of a new person */
-}
-
 static double g_create;  /* seconds of the last mct_recognizer_create */
 static size_t g_rank[3]; /* its core's shape (r1, r2, r3), for the flop counts */
 
@@ -49,7 +29,7 @@ static size_t g_rank[3]; /* its core's shape (r1, r2, r3), for the flop counts *
  * cannot reach (the tests check fast and svd against literal where it can) */
 static void agreement(mct_context *ctx, size_t m, size_t n, size_t t) {
     size_t K = m * n;
-    double *d = database(m, n, t, 1), *e[2], tq[2];
+    double *d = bench_database(&g_s, m, n, t, 1), *e[2], tq[2];
     size_t b[2][2];
     for (int p = 0; p < 2; p++) {
         mct_recognizer_options o = mct_recognizer_options_default();
@@ -65,11 +45,7 @@ static void agreement(mct_context *ctx, size_t m, size_t n, size_t t) {
         tq[p] = now() - t0;
         mct_recognizer_destroy(r);
     }
-    double mx = 0;
-    for (size_t k = 0; k < K; k++) {
-        double x = fabs(e[0][k] - e[1][k]) / fabs(e[1][k]);
-        if (x > mx || x != x) mx = x;
-    }
+    double mx = bench_max_rel(e[0], e[1], K);
     printf("agreement M=%zu N=%zu T=%zu: fast vs svd path max rel diff of E over %zu cells "
            "%.3g, argmin %s (%zu, %zu); build + query fast %.1f s, svd %.1f s\n",
            m, n, t, K, mx, b[0][0] == b[1][0] && b[0][1] == b[1][1] ? "equal" : "DIFFERS", b[0][0],
@@ -81,7 +57,7 @@ static void agreement(mct_context *ctx, size_t m, size_t n, size_t t) {
 
 static double per_query(mct_context *ctx, size_t m, size_t n, size_t t, size_t q, int reps,
                         mct_path path, double phases[4]) {
-    double *d = database(m, n, t, q);
+    double *d = bench_database(&g_s, m, n, t, q);
     mct_recognizer *r = NULL;
     mct_recognizer_options o = mct_recognizer_options_default();
     o.path = path;
@@ -229,7 +205,7 @@ static void batch_table(mct_context *ctx, size_t T, const char *names[4]) {
            fpass + fprod, fpass, fprod, (fpass + fprod) / batch / 1e9,
            100 * (fpass + fprod) / batch / peak, peak / 1e9, sysconf(_SC_NPROCESSORS_ONLN));
     /* the pass's peer: one OpenBLAS dgemm (nq x T) (T x r3) on as many threads */
-    double *d = database(m, n, T, nq), *u = malloc(T * (size_t)r3 * sizeof(double));
+    double *d = bench_database(&g_s, m, n, T, nq), *u = malloc(T * (size_t)r3 * sizeof(double));
     double *p = malloc(nq * (size_t)r3 * sizeof(double)), best = 1e30;
     for (size_t k = 0; k < T * (size_t)r3; k++) u[k] = urand();
     int saved = openblas_get_num_threads();

@@ -259,6 +259,110 @@ def _order(requested: Sequence[str] | None, found: list[str], what: str) -> list
     return requested
 
 
+@dataclass
+class _Plan:
+    """Which files make a corpus, and its labels: what :func:`load_corpus` (here and in
+    :mod:`mocaptensor.distributed`) reads, made by :func:`_plan`, assembled by :func:`_assemble`.
+
+    ``entries`` are ``{"path", "subject", "action"[, "asf"]}`` of the takes of the listed
+    subjects and actions, sorted by path.
+    """
+
+    folder: Path
+    spec: FeatureSpec
+    take: str
+    entries: list[dict]
+    subjects: list[str]
+    actions: list[str]
+
+    @property
+    def s_index(self) -> dict[str, int]:
+        return {s: i for i, s in enumerate(self.subjects)}
+
+    @property
+    def a_index(self) -> dict[str, int]:
+        return {a: i for i, a in enumerate(self.actions)}
+
+
+def _selection(
+    entries: list[dict], subjects: Sequence[str] | None, actions: Sequence[str] | None
+) -> dict:
+    """The ``entries``, ``subjects`` and ``actions`` of a :class:`_Plan`: the subjects and
+    actions asked for (default: all of `entries`, sorted) and their entries, sorted by path."""
+    subject_list = _order(subjects, [e["subject"] for e in entries], "subjects")
+    action_list = _order(actions, [e["action"] for e in entries], "actions")
+    s_set, a_set = set(subject_list), set(action_list)
+    entries = sorted(
+        (e for e in entries if e["subject"] in s_set and e["action"] in a_set),
+        key=lambda e: str(e["path"]),
+    )
+    return {"entries": entries, "subjects": subject_list, "actions": action_list}
+
+
+def _plan(
+    folder: str | os.PathLike,
+    pattern: str | None,
+    index_csv: str | os.PathLike | None,
+    spec: FeatureSpec | None,
+    take: str,
+    subjects: Sequence[str] | None,
+    actions: Sequence[str] | None,
+    asf: str | None,
+) -> _Plan:
+    """:func:`load_corpus`'s arguments checked and its files found (none read yet)."""
+    folder = Path(folder)
+    if (pattern is None) == (index_csv is None):
+        raise ValueError("give exactly one of pattern and index_csv")
+    if take not in ("mean", "first"):
+        raise ValueError(f"take must be 'mean' or 'first', got {take!r}")
+    spec = FeatureSpec() if spec is None else spec
+    if pattern is not None:
+        entries = _entries_from_pattern(folder, pattern, asf)
+    else:
+        assert index_csv is not None  # exactly one of the two (checked above)
+        entries = _entries_from_csv(folder, index_csv)
+    return _Plan(folder, spec, take, **_selection(entries, subjects, actions))
+
+
+def _assemble(
+    plan: _Plan,
+    vectors: np.ndarray | Sequence[np.ndarray],
+    names: list[str],
+    skipped: list[tuple[str, str]],
+) -> Corpus:
+    """The corpus of a plan from the feature vectors of its entries, (K, T) or K of (T,),
+    after the `skipped` files (ValueError naming the cells left without a take)."""
+    note = ""
+    if skipped:
+        note = f" after skipping {len(skipped)} bad file(s), the first: {skipped[0][1]}"
+    cells = _cells(plan, note)
+    take_vectors = np.ascontiguousarray(vectors if isinstance(vectors, np.ndarray)
+                                        else np.stack(vectors))  # fmt: skip
+    s_index, a_index, entries = plan.s_index, plan.a_index, plan.entries
+    m, n, t = len(plan.subjects), len(plan.actions), take_vectors.shape[1]
+    tensor = np.empty((m, n, t))
+    cell_takes: list[list[list[str]]] = [[[] for _ in range(n)] for _ in range(m)]
+    for (i, j), ks in cells.items():
+        ks = ks if plan.take == "mean" else ks[:1]
+        tensor[i, j] = take_vectors[ks].mean(axis=0)
+        cell_takes[i][j] = [str(entries[k]["path"]) for k in ks]
+    return Corpus(
+        tensor=np.ascontiguousarray(tensor),
+        subjects=plan.subjects,
+        actions=plan.actions,
+        cell_takes=cell_takes,
+        feature_names=names,
+        spec=plan.spec,
+        take=plan.take,
+        take_vectors=take_vectors,
+        take_subjects=np.array([s_index[e["subject"]] for e in entries], dtype=np.intp),
+        take_actions=np.array([a_index[e["action"]] for e in entries], dtype=np.intp),
+        take_paths=[str(e["path"]) for e in entries],
+        take_asf=[str(e["asf"]) if e.get("asf") else None for e in entries],
+        skipped=skipped,
+    )
+
+
 def load_corpus(
     folder: str | os.PathLike,
     pattern: str | None = None,
@@ -322,28 +426,10 @@ def load_corpus(
         more memory than is available (checked after the first file is read, before any feature
         is computed).
     """
-    folder = Path(folder)
-    if (pattern is None) == (index_csv is None):
-        raise ValueError("give exactly one of pattern and index_csv")
-    if take not in ("mean", "first"):
-        raise ValueError(f"take must be 'mean' or 'first', got {take!r}")
-    spec = FeatureSpec() if spec is None else spec
-    if pattern is not None:
-        entries = _entries_from_pattern(folder, pattern, asf)
-    else:
-        assert index_csv is not None  # exactly one of the two (checked above)
-        entries = _entries_from_csv(folder, index_csv)
-    subject_list = _order(subjects, [e["subject"] for e in entries], "subjects")
-    action_list = _order(actions, [e["action"] for e in entries], "actions")
-    s_index = {s: i for i, s in enumerate(subject_list)}
-    a_index = {a: i for i, a in enumerate(action_list)}
-    entries = sorted(
-        (e for e in entries if e["subject"] in s_index and e["action"] in a_index),
-        key=lambda e: str(e["path"]),
-    )
+    plan = _plan(folder, pattern, index_csv, spec, take, subjects, actions, asf)
     if not skip_bad:  # an empty cell before any file is read (with skip_bad: after)
-        _cells(entries, s_index, a_index, folder)
-
+        _cells(plan)
+    spec = plan.spec
     skeletons: dict = {}
     vectors: list[np.ndarray] = []
     kept: list[dict] = []
@@ -352,14 +438,14 @@ def load_corpus(
     first: object = None  # the path of the first good take
     reference = None
     markers: tuple[str, list[str]] | None = None  # the first C3D take's path and marker labels
-    for e in entries:
+    for e in plan.entries:
         try:
             motion = _read_motion(e["path"], e.get("asf"), frame_rate, skeletons)
             if Path(e["path"]).suffix.lower() == ".c3d":
                 markers = markers or (str(e["path"]), motion.skeleton.joint_names)
                 _check_same_markers(str(e["path"]), motion.skeleton.joint_names, *markers)
             if names is None:  # before the first feature vector: would the corpus fit?
-                _check_size(folder, motion, spec, len(entries), (len(s_index), len(a_index)))
+                _check_size(plan, motion)
             these = feature_names(motion, spec)
             if names is None:
                 names, first = these, e["path"]
@@ -380,55 +466,26 @@ def load_corpus(
         kept.append(e)
     if skipped:
         if not kept:
-            raise ValueError(f"{folder}: all {len(entries)} files are bad; the first: "
+            raise ValueError(f"{plan.folder}: all {len(plan.entries)} files are bad; the first: "
                              f"{skipped[0][1]}")  # fmt: skip
-        entries = kept  # subjects and actions not asked for: those of the good files
-        subject_list = _order(subjects, [e["subject"] for e in entries], "subjects")
-        action_list = _order(actions, [e["action"] for e in entries], "actions")
-        s_index = {s: i for i, s in enumerate(subject_list)}
-        a_index = {a: i for i, a in enumerate(action_list)}
-    note = f" after skipping {len(skipped)} bad file(s), the first: {skipped[0][1]}" if skipped else ""
-    cells = _cells(entries, s_index, a_index, folder, note)
-    take_vectors = np.ascontiguousarray(np.stack(vectors))
-    m, n, t = len(subject_list), len(action_list), take_vectors.shape[1]
-    tensor = np.empty((m, n, t))
-    cell_takes: list[list[list[str]]] = [[[] for _ in range(n)] for _ in range(m)]
-    for (i, j), ks in cells.items():
-        ks = ks if take == "mean" else ks[:1]
-        tensor[i, j] = take_vectors[ks].mean(axis=0)
-        cell_takes[i][j] = [str(entries[k]["path"]) for k in ks]
-    assert names is not None  # entries is not empty
-    return Corpus(
-        tensor=np.ascontiguousarray(tensor),
-        subjects=subject_list,
-        actions=action_list,
-        cell_takes=cell_takes,
-        feature_names=names,
-        spec=spec,
-        take=take,
-        take_vectors=take_vectors,
-        take_subjects=np.array([s_index[e["subject"]] for e in entries], dtype=np.intp),
-        take_actions=np.array([a_index[e["action"]] for e in entries], dtype=np.intp),
-        take_paths=[str(e["path"]) for e in entries],
-        take_asf=[str(e["asf"]) if e.get("asf") else None for e in entries],
-        skipped=skipped,
-    )
+        # subjects and actions not asked for: those of the good files
+        plan = dataclasses.replace(plan, **_selection(kept, subjects, actions))
+    # names is None only when no take was read: then _assemble refuses the empty vectors
+    return _assemble(plan, vectors, names or [], skipped)
 
 
-def _cells(
-    entries: list[dict], s_index: dict[str, int], a_index: dict[str, int], folder: Path,
-    note: str = "",
-) -> dict[tuple[int, int], list[int]]:
+def _cells(plan: _Plan, note: str = "") -> dict[tuple[int, int], list[int]]:
     """(subject, action) -> the indices of its entries; ValueError naming the empty cells."""
+    s_index, a_index = plan.s_index, plan.a_index
     cells: dict[tuple[int, int], list[int]] = {}
-    for k, e in enumerate(entries):
+    for k, e in enumerate(plan.entries):
         cells.setdefault((s_index[e["subject"]], a_index[e["action"]]), []).append(k)
     missing = [f"({s!r}, {a!r})" for s, i in s_index.items() for a, j in a_index.items()
                if (i, j) not in cells]  # fmt: skip
     if missing:
         more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
         raise ValueError(
-            f"{folder}: no take for (subject, action) {', '.join(missing[:5])}{more}{note}"
+            f"{plan.folder}: no take for (subject, action) {', '.join(missing[:5])}{more}{note}"
         )
     return cells
 
@@ -440,14 +497,14 @@ def _reason(err: Exception) -> str:
     return str(err)
 
 
-def _check_size(
-    folder: Path, motion: Motion, spec: FeatureSpec, n_takes: int, cells: tuple[int, int]
-) -> None:
-    """SizeLimitError when the corpus's features and a recognizer on them would not fit."""
+def _check_size(plan: _Plan, motion: Motion) -> None:
+    """SizeLimitError when the plan's features (`motion`'s channels) and a recognizer on them
+    would not fit."""
+    spec, n_takes, cells = plan.spec, len(plan.entries), (len(plan.subjects), len(plan.actions))
     channels = len(feature_channels(motion, spec))
     rows = spec.n_frames if spec.summary is None else (2 if spec.summary == "stats" else 3)
     need = corpus_bytes(n_takes, cells, rows, channels, spec.n_frames)
-    what = f"{folder}: {n_takes} takes of {spec.n_frames} frames x {channels} channels"
+    what = f"{plan.folder}: {n_takes} takes of {spec.n_frames} frames x {channels} channels"
     check_bytes(what, need, f" for T = {rows * channels} features a take")
 
 

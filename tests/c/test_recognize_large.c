@@ -17,53 +17,41 @@
  * median score); and against the same fast path with dgemm products, within 1e-10. Where the
  * product site does not call it (recognize_batch.c not wired to mct_cauchy_core: no product
  * counted), that part exits 77, which ctest reports as skipped. */
+#include "../../benchmarks/bench_util.h" /* the problems the benchmarks time */
 #include "../../lib/recognize_internal.h"
 #include "testutil.h"
 
 static uint64_t g_s = 0x9e3779b97f4a7c15ull;
-static double urand(void) {
-    g_s ^= g_s << 13;
-    g_s ^= g_s >> 7;
-    g_s ^= g_s << 17;
-    return (double)(g_s >> 11) / 9007199254740992.0 - 0.5;
-}
+static double urand(void) { return xorshift(&g_s); }
 
 /* one problem: n poles (graded: over `decades`), L rows; want: the expected return */
 static void product_case(const char *name, size_t n, size_t L, double decades, double rho, int ties,
                          int want) {
-    double *d = malloc(n * sizeof(double)), *z = malloc(n * sizeof(double));
-    double *sig = malloc(n * sizeof(double)), *v = malloc(n * n * sizeof(double));
-    double *va = malloc(n * n * sizeof(double)), *s = malloc(n * sizeof(double));
-    double *work = malloc(mct_rank1_svd_work(n) * sizeof(double));
-    size_t *iwork = malloc(3 * n * sizeof(size_t));
+    bench_downdate p = bench_downdate_create(n);
     double *a = malloc(L * n * sizeof(double)), *zf = malloc(L * n * sizeof(double));
     double *at = malloc(L * n * sizeof(double));
     for (size_t i = 0; i < n; i++) {
         double x = (double)i / (double)(n - 1);
-        d[i] = decades > 0 ? pow(10.0, decades * x) * (1 + 0.2 / (double)n * urand())
-                           : 1.0 + (double)i + 0.4 * urand();
-        z[i] = urand() + 0.6 * (urand() > 0 ? 1 : -1);
+        p.d[i] = decades > 0 ? pow(10.0, decades * x) * (1 + 0.2 / (double)n * urand())
+                             : 1.0 + (double)i + 0.4 * urand();
+        p.z[i] = urand() + 0.6 * (urand() > 0 ? 1 : -1);
     }
-    if (ties) d[n / 2 + 1] = d[n / 2];
+    if (ties) p.d[n / 2 + 1] = p.d[n / 2];
     for (size_t e = 0; e < L * n; e++) a[e] = urand();
     for (size_t r = 0; r < L; r++)
         for (size_t i = 0; i < n; i++) at[i * L + r] = a[r * n + i];
-    int rc = mct_rank1_svd_ex(n, d, z, rho, 1, sig, v, 1, NULL, work, iwork);
+    int rc = bench_downdate_solve(&p, rho);
     CHECK(rc == 0, "%s: mct_rank1_svd_ex -> %d", name, rc);
-    for (size_t c = 0; c < n; c++) { /* ascending roots, their vectors as rows */
-        s[c] = sig[n - 1 - c];
-        memcpy(va + c * n, v + (n - 1 - c) * n, n * sizeof(double));
-    }
     for (size_t nt = n - 1; nt <= n; nt++) {
-        int got = mct_cauchy_product(L, n, nt, at, L, d, s, va, n, v, sig[0], zf, L);
+        int got = mct_cauchy_product(L, n, nt, at, L, p.d, p.s, p.va, n, p.v, p.sig[0], zf, L);
         CHECK(got == want, "%s nt=%zu: returned %d, want %d", name, nt, got, want);
         double worst = 0;
         for (size_t r = 0; r < L; r++)
             for (size_t c = 0; c < nt; c++) {
                 double ref = 0, scale = 0;
                 for (size_t i = 0; i < n; i++) {
-                    ref += a[r * n + i] * va[c * n + i];
-                    scale += fabs(a[r * n + i] * va[c * n + i]);
+                    ref += a[r * n + i] * p.va[c * n + i];
+                    scale += fabs(a[r * n + i] * p.va[c * n + i]);
                 }
                 double e = fabs(zf[c * L + r] - ref) / scale;
                 if (e > worst || e != e) worst = e;
@@ -72,34 +60,10 @@ static void product_case(const char *name, size_t n, size_t L, double decades, d
         printf("%s n=%zu L=%zu nt=%zu: %s, worst entry error %.2e of its scale\n", name, n, L, nt,
                got == 1 ? "multipole" : "dgemm", worst);
     }
-    free(d);
-    free(z);
-    free(sig);
-    free(v);
-    free(va);
-    free(s);
-    free(work);
-    free(iwork);
+    bench_downdate_destroy(&p);
     free(a);
     free(at);
     free(zf);
-}
-
-/* smooth per-person and per-action signals plus noise; row M N is a new person's action 0 */
-static double *database(size_t m, size_t n, size_t t) {
-    double *d = malloc((m * n + 1) * t * sizeof(double)), pa[3 * 21], aa[3 * 8];
-    for (size_t k = 0; k < 3 * (m + 1); k++) pa[k] = urand();
-    for (size_t k = 0; k < 3 * n; k++) aa[k] = urand();
-    for (size_t cell = 0; cell <= m * n; cell++) {
-        size_t i = cell < m * n ? cell / n : m, j = cell < m * n ? cell % n : 0;
-        for (size_t s = 0; s < t; s++) {
-            double x = 6.283185307179586 * (double)s / (double)t;
-            d[cell * t + s] = (1 + 0.3 * pa[i * 3]) * sin((double)(j + 1) * x + aa[j * 3]) +
-                              0.3 * sin(2 * x + pa[i * 3 + 1]) + 0.2 * aa[j * 3 + 1] +
-                              0.05 * urand();
-        }
-    }
-    return d;
 }
 
 /* Scores of both queries (the new person, then cell (3, 5) itself) on one path. */
@@ -130,7 +94,7 @@ static double worst_rel(const double *a, const double *b, size_t K, size_t own) 
 /* fast (multipole products), fast (dgemm) and svd; 1 when the multipole product ran */
 static int end_to_end(void) {
     size_t M = 20, N = 8, T = 400, K = M * N;
-    double *d = database(M, N, T), *e[3];
+    double *d = bench_database(&g_s, M, N, T, 1), *e[3]; /* + a new person's action 0 */
     size_t b[3][4];
     mct_context *ctx = NULL;
     char detail[512];

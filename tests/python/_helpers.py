@@ -47,6 +47,22 @@ def samples(rng, subjects, actions, T, takes, noise=0.05):
     return np.array(X), S, L
 
 
+def people_takes(rng, M, N, T, takes, noise, offset):
+    """Takes (X, S, L) of M people doing N actions (integer labels): person i scales every
+    action's base signal by 1 + 0.2 i and adds an own offset (`offset` x normal), each take
+    adds noise. The fixture of the people-aware recognizers' tests and of LOSO in C."""
+    base = rng.standard_normal((N, T))
+    X, S, L = [], [], []
+    for i in range(M):
+        off = offset * rng.standard_normal(T)
+        for _ in range(takes):
+            for j in range(N):
+                X.append((1 + 0.2 * i) * base[j] + off + noise * rng.standard_normal(T))
+                S.append(i)
+                L.append(j)
+    return np.array(X), np.array(S), np.array(L)
+
+
 
 def recognizer(D, criterion="relative", path="fast", floor=1e-12, rank_tol=1e-10,
                products="auto"):  # fmt: skip

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _helpers import people_takes
 from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
 from sklearn.linear_model import LogisticRegression
 
@@ -22,16 +23,7 @@ from mocaptensor.testing.reference_invariant import people_aware_classify
 
 def _takes(rng, M=5, N=4, T=24, takes=2, noise=0.2):
     """Each person adds their own offset and scale to every action, takes add noise."""
-    base = rng.standard_normal((N, T))
-    X, S, L = [], [], []
-    for i in range(M):
-        off = 0.8 * rng.standard_normal(T)
-        for _ in range(takes):
-            for j in range(N):
-                X.append((1 + 0.2 * i) * base[j] + off + noise * rng.standard_normal(T))
-                S.append(i)
-                L.append(j)
-    return np.array(X), np.array(S), np.array(L)
+    return people_takes(rng, M, N, T, takes, noise, offset=0.8)
 
 
 def test_softmax_regression_is_sklearns_objective():

@@ -16,6 +16,7 @@ import pickle
 
 import numpy as np
 import pytest
+from _helpers import people_takes
 
 import mocaptensor as mct
 from mocaptensor import _core, options
@@ -214,16 +215,7 @@ def test_nearest_errors():
 
 def _takes(rng, M=4, N=3, T=30, takes=2, noise=0.3):
     """Subjects differ by amplitude and a personal offset, takes by noise."""
-    base = rng.standard_normal((N, T))
-    X, S, L = [], [], []
-    for i in range(M):
-        off = 0.3 * rng.standard_normal(T)
-        for _ in range(takes):
-            for j in range(N):
-                X.append((1 + 0.2 * i) * base[j] + off + noise * rng.standard_normal(T))
-                S.append(i)
-                L.append(j)
-    return np.array(X), np.array(S), np.array(L)
+    return people_takes(rng, M, N, T, takes, noise, offset=0.3)
 
 
 @pytest.mark.parametrize("method", METHODS)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -217,59 +217,20 @@ def load_corpus(
     -------
     Corpus
     """
-    from ..corpus import (
-        Corpus, _cells, _check_size, _entries_from_csv, _entries_from_pattern, _order,
-    )  # fmt: skip
-    from ..features import FeatureSpec, feature_names
+    from ..corpus import _assemble, _cells, _check_size, _plan
+    from ..features import feature_names
 
-    folder = Path(folder)
-    if (pattern is None) == (index_csv is None):
-        raise ValueError("give exactly one of pattern and index_csv")
-    if take not in ("mean", "first"):
-        raise ValueError(f"take must be 'mean' or 'first', got {take!r}")
-    spec = FeatureSpec() if spec is None else spec
-    entries = (_entries_from_pattern(folder, pattern, asf) if pattern is not None
-               else _entries_from_csv(folder, index_csv))  # type: ignore[arg-type]  # fmt: skip
-    subject_list = _order(subjects, [e["subject"] for e in entries], "subjects")
-    action_list = _order(actions, [e["action"] for e in entries], "actions")
-    s_index = {s: i for i, s in enumerate(subject_list)}
-    a_index = {a: i for i, a in enumerate(action_list)}
-    entries = sorted((e for e in entries if e["subject"] in s_index and e["action"] in a_index),
-                     key=lambda e: str(e["path"]))  # fmt: skip
-    _cells(entries, s_index, a_index, folder)  # every cell has a file, before any work
-    first = _first_motion(entries, frame_rate, skip_bad)  # the size check, the names
-    _check_size(folder, first, spec, len(entries), (len(s_index), len(a_index)))
-    feats = featurize(client, [e["path"] for e in entries], spec,
-                      asf=[e.get("asf") for e in entries], frame_rate=frame_rate,
+    plan = _plan(folder, pattern, index_csv, spec, take, subjects, actions, asf)
+    _cells(plan)  # every cell has a file, before any work
+    first = _first_motion(plan.entries, frame_rate, skip_bad)  # the size check, the names
+    _check_size(plan, first)
+    feats = featurize(client, [e["path"] for e in plan.entries], plan.spec,
+                      asf=[e.get("asf") for e in plan.entries], frame_rate=frame_rate,
                       skip_bad=skip_bad, progress=progress)  # fmt: skip
-    note = ""
-    if feats.skipped:
+    if feats.skipped:  # the subjects and actions stay those of all the files
         kept = set(feats.paths)
-        entries = [e for e in entries if str(e["path"]) in kept]
-        note = f" after skipping {len(feats.skipped)} bad file(s), the first: {feats.skipped[0][1]}"
-    cells = _cells(entries, s_index, a_index, folder, note)
-    m, n, t = len(subject_list), len(action_list), feats.matrix.shape[1]
-    tensor = np.empty((m, n, t))
-    cell_takes: list[list[list[str]]] = [[[] for _ in range(n)] for _ in range(m)]
-    for (i, j), ks in cells.items():
-        ks = ks if take == "mean" else ks[:1]
-        tensor[i, j] = feats.matrix[ks].mean(axis=0)
-        cell_takes[i][j] = [feats.paths[k] for k in ks]
-    return Corpus(
-        tensor=tensor,
-        subjects=subject_list,
-        actions=action_list,
-        cell_takes=cell_takes,
-        feature_names=feature_names(first, spec),
-        spec=spec,
-        take=take,
-        take_vectors=feats.matrix,
-        take_subjects=np.array([s_index[e["subject"]] for e in entries], dtype=np.intp),
-        take_actions=np.array([a_index[e["action"]] for e in entries], dtype=np.intp),
-        take_paths=feats.paths,
-        take_asf=[str(e["asf"]) if e.get("asf") else None for e in entries],
-        skipped=feats.skipped,
-    )
+        plan = replace(plan, entries=[e for e in plan.entries if str(e["path"]) in kept])
+    return _assemble(plan, feats.matrix, feature_names(first, plan.spec), feats.skipped)
 
 
 def _first_motion(entries: list[dict], frame_rate: float, skip_bad: bool) -> Motion:
