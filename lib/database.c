@@ -19,7 +19,7 @@ mct_status mct_check_create(mct_context *ctx, int has_out, const double *d, size
 }
 
 mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
-                              const char *fn) {
+                              double *max_abs, const char *fn) {
     double dmax = 0;
     for (size_t e = 0; e < m * n * t; e++) {
         if (!isfinite(d[e]))
@@ -30,6 +30,7 @@ mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_
     if (dmax == 0)
         return mct_fail(ctx, MCT_ERR_INVALID_ARG,
                         "%s: D (%zu x %zu x %zu) is all zeros: its core is empty", fn, m, n, t);
+    if (max_abs) *max_abs = dmax;
     return MCT_OK;
 }
 
@@ -45,7 +46,7 @@ mct_status mct_check_queries(mct_context *ctx, const double *queries, size_t q, 
         if (!isfinite(queries[e]))
             return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: queries[%zu, %zu] is not finite", fn,
                             e / t, e % t);
-        big = fmax(big, fabs(queries[e]));
+        if (fabs(queries[e]) > big) big = fabs(queries[e]);
     }
     if (max_abs) *max_abs = big;
     return MCT_OK;

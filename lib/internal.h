@@ -238,9 +238,9 @@ mct_status mct_blas_nomem(mct_context *ctx, const char *fn);
 mct_status mct_check_create(mct_context *ctx, int has_out, const double *d, size_t m, size_t n,
                             size_t t, size_t *total, const char *fn);
 /* The database D (m x n x t, shape already checked) is finite and not all zero; the error
- * names fn and the first bad entry. */
+ * names fn and the first bad entry. *max_abs (when not NULL) is the largest |entry|. */
 mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
-                              const char *fn);
+                              double *max_abs, const char *fn);
 /* Q queries of length t: not NULL, Q > 0, Q t doubles fit, every entry finite; the error
  * names fn. *max_abs (when not NULL) is the largest |entry|, from the same pass. */
 mct_status mct_check_queries(mct_context *ctx, const double *queries, size_t q, size_t t,

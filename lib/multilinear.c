@@ -134,7 +134,7 @@ mct_status mct_multilinear_create(mct_context *ctx, const double *d, size_t m, s
               "mct_multilinear_create: tol %g is not in [0, 1)", o.tol);
     MCT_CHECK(!(isfinite(o.ridge) && o.ridge >= 0), MCT_ERR_INVALID_ARG,
               "mct_multilinear_create: ridge %g is not a finite number >= 0", o.ridge);
-    MCT_TRY(mct_check_database(ctx, d, m, n, t, "mct_multilinear_create"));
+    MCT_TRY(mct_check_database(ctx, d, m, n, t, NULL, "mct_multilinear_create"));
     MCT_TRY(mct_tucker3_compute(ctx, d, m, n, t, o.rank, o.tol, "mct_multilinear_create", &f));
 
     ml = calloc(1, sizeof *ml);

@@ -135,12 +135,10 @@ cleanup:
     return st;
 }
 
-/* 1, or the power of two 2^-e that brings max|x| (2^e <= max < 2^(e+1)) to [1, 2) where max|x|
- * is outside [2^-200, 2^200]: exact (only exponents change), so results at ordinary scales are
- * bitwise those of no scaling. */
-static double magnitude_scale(const double *x, size_t n) {
-    double big = 0;
-    for (size_t e = 0; e < n; e++) big = fmax(big, fabs(x[e]));
+/* 1, or the power of two 2^-e that brings big = max|x| (2^e <= big < 2^(e+1)) to [1, 2) where
+ * big is outside [2^-200, 2^200]: exact (only exponents change), so results at ordinary scales
+ * are bitwise those of no scaling. */
+static double magnitude_scale(double big) {
     if (big == 0 || (big >= 0x1p-200 && big <= 0x1p200)) return 1.0;
     return ldexp(1.0, -ilogb(big));
 }
@@ -151,6 +149,7 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     mct_clear_error(ctx);
     mct_status st = MCT_OK;
     mct_recognizer *r = NULL;
+    double *scaled = NULL; /* D scaled by r->scale, or the literal path's copy */
     size_t total;
     if (out) *out = NULL;
     MCT_TRY(mct_check_create(ctx, out != NULL, d, m, n, t, &total, "mct_recognizer_create"));
@@ -158,7 +157,8 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     MCT_TRY(check_options(ctx, &o));
     if (o.products == MCT_PRODUCTS_AUTO)
         o.products = ctx->info.is_cpu ? MCT_PRODUCTS_HOST : MCT_PRODUCTS_DEVICE;
-    MCT_TRY(mct_check_database(ctx, d, m, n, t, "mct_recognizer_create"));
+    double dmax = 0;
+    MCT_TRY(mct_check_database(ctx, d, m, n, t, &dmax, "mct_recognizer_create"));
     r = calloc(1, sizeof *r);
     MCT_CHECK(!r, MCT_ERR_NOMEM, "mct_recognizer_create: calloc failed");
     r->ctx = ctx;
@@ -168,15 +168,22 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     r->k = m * n;
     r->o = o;
     r->route = MCT_ROUTE_SVD;
-    r->d = malloc(total * sizeof(double));
-    MCT_CHECK(!r->d, MCT_ERR_NOMEM, "mct_recognizer_create: malloc of D failed");
-    memcpy(r->d, d, total * sizeof(double));
     /* The scores are ratios of cores, unchanged by a common scale of D and the queries: work at
-     * max|D| near 1 so that no Gram, product or secular function under- or overflows. */
-    r->scale = magnitude_scale(r->d, total);
-    if (r->scale != 1.0)
-        for (size_t e = 0; e < total; e++) r->d[e] *= r->scale;
-    d = r->d;
+     * max|D| near 1 so that no Gram, product or secular function under- or overflows. Only the
+     * literal path reads D after the build, so only it keeps a copy; the others read the
+     * caller's D (or, scaled, a copy freed at the end of the build): no pass and no fresh
+     * pages for it where the build is one-shot. */
+    r->scale = magnitude_scale(dmax);
+    if (r->scale != 1.0 || o.path == MCT_PATH_LITERAL) {
+        scaled = malloc(total * sizeof(double));
+        MCT_CHECK(!scaled, MCT_ERR_NOMEM, "mct_recognizer_create: malloc of D failed");
+        for (size_t e = 0; e < total; e++) scaled[e] = d[e] * r->scale;
+        d = scaled;
+    }
+    if (o.path == MCT_PATH_LITERAL) {
+        r->d = scaled;
+        scaled = NULL;
+    }
 
     mct_tucker3 f;
     MCT_TRY(mct_tucker3_compute(ctx, d, m, n, t, NULL, o.rank_tol > 0 ? o.rank_tol : 0,
@@ -195,6 +202,7 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     *out = r;
     r = NULL;
 cleanup:
+    free(scaled);
     mct_recognizer_destroy(r);
     return st;
 }
@@ -267,7 +275,8 @@ mct_status mct_recognize(mct_recognizer *r, const double *queries, size_t q, dou
      * query looked for, to name it. */
     for (size_t i = 0; big * r->scale > 0x1p400 && i < q; i++) {
         double bi = 0;
-        for (size_t e = 0; e < T; e++) bi = fmax(bi, fabs(queries[i * T + e]));
+        for (size_t e = 0; e < T; e++)
+            if (fabs(queries[i * T + e]) > bi) bi = fabs(queries[i * T + e]);
         MCT_CHECK(bi * r->scale > 0x1p400, MCT_ERR_INVALID_ARG,
                   "mct_recognize: queries[%zu] has magnitude %g, 2^%d times the database's; "
                   "its scores would overflow",
