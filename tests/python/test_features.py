@@ -1,6 +1,7 @@
 """Feature vectors: channel choice, resampling, unwrapping, heading removal, phase, representations."""
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -426,3 +427,20 @@ def test_mirror_of_position_vectors_is_the_reflected_motion(walk):
         mirror_vectors(x[None], feature_channels(walk, FeatureSpec()), spec)
     with pytest.raises(ValueError, match="X: expected shape"):
         mirror_vectors(x[None, :-1], channels, spec)
+
+
+def test_a_features_error_names_the_file_of_the_motion(tmp_path):
+    # the CLI's one line must say which take could not be featurized (issue 14: hostile census)
+    import mocaptensor as mt
+    from _helpers import SMALL_BVH
+
+    path = tmp_path / "take.bvh"
+    path.write_text(SMALL_BVH)
+    motion = mt.read_bvh(path)
+    spec = mt.FeatureSpec(include=("no-such-joint",))
+    for call in (mt.feature_matrix, mt.feature_channels, mt.feature_names):
+        with pytest.raises(ValueError, match=rf"^{re.escape(str(path))}: FeatureSpec selects no"):
+            call(motion, spec)
+    anonymous = mt.Motion(motion.channels, motion.frames, motion.frame_rate, motion.skeleton)
+    with pytest.raises(ValueError, match=r"^FeatureSpec selects no"):
+        mt.feature_matrix(anonymous, spec)

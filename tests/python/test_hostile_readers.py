@@ -13,6 +13,8 @@ from _helpers import SMALL_AMC as AMC
 from _helpers import SMALL_ASF as ASF
 from _helpers import SMALL_BVH as BVH
 
+from mocaptensor.features import heading_joint
+from mocaptensor.mocap import motion as mt_motion
 from mocaptensor.mocap import text as mtext
 from mocaptensor.mocap.asfamc import read_amc, read_asf
 from mocaptensor.mocap.bvh import read_bvh
@@ -165,6 +167,25 @@ def test_bvh_deep_hierarchy_has_no_recursion_limit(tmp_path):
     assert [j.parent for j in m.skeleton.joints] == list(range(-1, depth))
     np.testing.assert_array_equal(m.skeleton.joints[-1].end_sites[0], [0, 2, 0])
     np.testing.assert_array_equal(m.frames, [[7.0]])
+
+
+def test_asf_deep_chain_reads_and_walks_in_linear_steps(tmp_path):
+    # Found by benchmarks/hostile_census.py: the rest pose of a 10,000-bone chain took minutes in
+    # features(), whose heading-joint search asked Skeleton.children (then a scan of all joints)
+    # once per bone. children() is now a table (the census's per-input time limit watches it).
+    depth = 3_000
+    head = ASF[: ASF.index(":bonedata")] + ":bonedata\n"
+    bones = "".join(f"begin\nname b{i}\ndirection 0 1 0\nlength 1\naxis 0 0 0 XYZ\ndof rx\nend\n"
+                    for i in range(depth))  # fmt: skip
+    links = "".join(f"b{i} b{i + 1}\n" for i in range(depth - 1))
+    text = head + bones + f":hierarchy\nbegin\nroot b0\n{links}end\n"
+    sk = read_asf(write(tmp_path, "deep.asf", text))
+    assert sk.n_joints == depth + 1
+    assert [j.parent for j in sk.joints] == list(range(-1, depth))
+    assert sk.children(-1) == [0] and sk.children(0) == [1] and sk.children(depth) == []
+    motion = mt_motion.Motion(sk.channel_names, np.zeros((1, sk.n_channels)), 120.0, sk)
+    assert heading_joint(motion) == depth  # every bone at rest: the search walks to the tip
+    np.testing.assert_array_equal(sk.positions(np.zeros(sk.n_channels))[0, -1], [0, depth - 1, 0])
 
 
 @pytest.mark.parametrize("site", ["End Site", "End Site LeftToe_end", "End Site4", "end site"])

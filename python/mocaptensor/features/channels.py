@@ -3,12 +3,28 @@
 from __future__ import annotations
 
 import fnmatch
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from ..mocap.motion import Motion, channel_kind
 from .heading import _rotation_columns, heading_joint
 from .spec import FeatureSpec, _row_labels
 
 __all__ = ["feature_channels", "feature_names"]
+
+
+@contextmanager
+def naming_source(motion: Motion) -> Iterator[None]:
+    """A ValueError raised inside names the file the motion was read from (``motion.source``)
+    at its start, where it has one and does not already: the one place where a features error
+    gains its file, so the CLI's one line says which take could not be featurized."""
+    try:
+        yield
+    except ValueError as err:
+        source = motion.source
+        if not source or str(err).startswith(source) or type(err) is not ValueError:
+            raise
+        raise ValueError(f"{source}: {err}") from err
 
 
 def _matches(patterns: tuple[str, ...], joint: str, full: str) -> bool:
@@ -128,7 +144,9 @@ def feature_channels(motion: Motion, spec: FeatureSpec | None = None) -> list[st
     """
     spec = FeatureSpec() if spec is None else spec
     names = []
-    for name, kind, _ in _columns(motion, spec):
+    with naming_source(motion):
+        columns = _columns(motion, spec)
+    for name, kind, _ in columns:
         if spec.representation == "sincos" and kind == "angle":
             names += [f"{name}.sin", f"{name}.cos"]
         else:

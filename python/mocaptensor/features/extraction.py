@@ -8,7 +8,7 @@ import numpy as np
 
 from ..mocap.motion import Motion, channel_kind, euler_to_matrix, rotation_about
 from .alignment import _phase_shift, _reference_matrix, _xcorr_shift, dtw_warp
-from .channels import _columns
+from .channels import _columns, naming_source
 from .heading import _remove_heading, _removed_heading, _rotation_columns, heading_joint
 from .rotations import _quaternion_sequence, _rotvec_sequence
 from .spec import _UP, VELOCITY_WEIGHT, FeatureSpec, _pyramid_segments
@@ -50,8 +50,20 @@ def feature_matrix(
         ``t / (n_frames - 1)`` (with ``phase="dtw"``: the reference's rows); with one, the rows
         are the mean, the standard deviation (and the weighted RMS velocity). Columns are
         :func:`feature_channels`.
+
+    Raises
+    ------
+    ValueError
+        Where the motion has no features under `spec` (no channel selected, a heading joint
+        without three rotations, degenerate geometry, ...); the message starts with the file
+        the motion was read from (``motion.source``) where it has one.
     """
-    spec = FeatureSpec() if spec is None else spec
+    with naming_source(motion):
+        return _feature_matrix(motion, FeatureSpec() if spec is None else spec, reference)
+
+
+def _feature_matrix(motion: Motion, spec: FeatureSpec, reference: np.ndarray | None) -> np.ndarray:
+    """:func:`feature_matrix` itself (its errors not yet naming the file)."""
     columns = _columns(motion, spec)
     if spec.representation == "positions":
         data = _joint_positions(motion, spec, columns)

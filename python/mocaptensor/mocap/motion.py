@@ -266,6 +266,10 @@ class Skeleton:
                     "parents must precede their children"
                 )
         self._index = {j.name: i for i, j in enumerate(self.joints)}
+        self._children: list[list[int]] = [[] for _ in self.joints]  # index -1: the roots
+        self._children.append([])
+        for i, joint in enumerate(self.joints):
+            self._children[joint.parent].append(i)
         starts = np.cumsum([0] + [len(j.channels) for j in self.joints])
         self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(starts)]
 
@@ -302,8 +306,11 @@ class Skeleton:
         return self._slices[joint]
 
     def children(self, joint: int) -> list[int]:
-        """Indices of the direct children of joint `joint`."""
-        return [i for i, j in enumerate(self.joints) if j.parent == joint]
+        """Indices of the direct children of joint `joint` (of -1: the roots), in joint order."""
+        # A table made once: walking a 10,000-joint chain asked this 10,000 times (issue 14).
+        if -1 <= joint < self.n_joints:
+            return list(self._children[joint])
+        return []
 
     def segments(self, end_sites: bool = False) -> list[tuple[int, int]]:
         """Point index pairs to draw as bones.
