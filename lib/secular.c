@@ -63,7 +63,31 @@ typedef struct {
     unsigned char *defl; /* n flags: deflated entries; shares order's storage (used first) */
 } rank1_ws;
 
-size_t mct_rank1_svd_work(size_t n) { return 7 * n + 3 * n * n + 4 * n + 13 * n; }
+static size_t carved(size_t n) { return 7 * n + 3 * n * n + 4 * n + 13 * n; }
+/* rank1_carve's doubles, then d and z scaled (scaled_input) */
+size_t mct_rank1_svd_work(size_t n) { return carved(n) + 2 * n; }
+
+/* 1, or the power of two that brings max(|d|, |z|) to [1, 2) where it is outside [2^-200,
+ * 2^200] (then *d and *z point at the scaled copies in `room`, 2 n doubles): the values scale
+ * by it and the vectors do not, so it is exact, and at ordinary scales nothing changes. Far
+ * from 1 the secular terms, the squares of the deflation tests and rho = inf's cap (d_max^2 /
+ * eps^2) would under- or overflow. */
+static double scaled_input(size_t n, const double **d, const double **z, double *room) {
+    double big = 0;
+    for (size_t j = 0; j < n; j++) {
+        if (fabs((*d)[j]) > big) big = fabs((*d)[j]);
+        if (fabs((*z)[j]) > big) big = fabs((*z)[j]);
+    }
+    if (big == 0 || !isfinite(big) || (big >= 0x1p-200 && big <= 0x1p200)) return 1.0;
+    double s = ldexp(1.0, -ilogb(big));
+    for (size_t j = 0; j < n; j++) {
+        room[j] = (*d)[j] * s;
+        room[n + j] = (*z)[j] * s;
+    }
+    *d = room;
+    *z = room + n;
+    return s;
+}
 
 static rank1_ws rank1_carve(size_t n, double *work, size_t *iwork) {
     rank1_ws w;
@@ -420,6 +444,7 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
                      double *sigma, double *v, int transposed, double *u, double *work,
                      size_t *iwork) {
     if (n == 0) return 0;
+    double scale = scaled_input(n, &d, &z, work + carved(n));
     rank1_ws w = rank1_carve(n, work, iwork);
     size_t nrot;
     double nw2;
@@ -448,6 +473,8 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
     for (size_t c = 0; c < n; c++) w.order[c] = c;
     sort_idx(w.order, w.lam, n, 1);
     write_vectors(n, &w, sigma, v, transposed, u);
+    if (scale != 1.0)
+        for (size_t c = 0; c < n; c++) sigma[c] /= scale;
     return 0;
 }
 

@@ -396,10 +396,51 @@ static void small_eigen(void) {
            worst);
 }
 
+/* Scale-free: [diag(d); z^T] scaled by 10^+-150 and 10^+-300 (past the squares' range)
+ * gives the unscaled values times the scale (to 4 eps, relative) and the same vectors (to
+ * 1e-13), for the update and for the recognizer's inverted downdate (relative, rho = inf). */
+static void extreme_scales(void) {
+    const double scales[] = {1e-300, 1e-150, 1e150, 1e300};
+    const size_t n = 9;
+    double d[9], z[9], ds[9], zs[9], s0[9], s1[9], v0[81], v1[81];
+    double *work = malloc(mct_rank1_svd_work(n) * sizeof(double));
+    size_t *iwork = malloc(3 * n * sizeof(size_t));
+    for (size_t i = 0; i < n; i++) {
+        d[i] = 1.0 + (double)(n - i) * 0.37;
+        z[i] = 0.2 + 0.05 * (double)i;
+    }
+    for (int relative = 0; relative <= 1; relative++) {
+        double rho = relative ? INFINITY : 1.0;
+        CHECK(mct_rank1_svd_ex(n, d, z, rho, relative, s0, v0, 1, NULL, work, iwork) == 0,
+              "scales: the unscaled problem");
+        for (size_t k = 0; k < sizeof scales / sizeof scales[0]; k++) {
+            for (size_t i = 0; i < n; i++) {
+                ds[i] = d[i] * scales[k];
+                zs[i] = z[i] * scales[k];
+            }
+            int info = mct_rank1_svd_ex(n, ds, zs, rho, relative, s1, v1, 1, NULL, work, iwork);
+            CHECK(info == 0, "scale %g relative %d: info %d", scales[k], relative, info);
+            double ev = 0, vd = 0;
+            for (size_t c = 0; c < n; c++) {
+                double want = s0[c] * scales[k];
+                if (relative && c == 0) continue; /* rho = inf's largest root overflows at 1e300 */
+                ev = fmax(ev, fabs(s1[c] - want) / want);
+            }
+            for (size_t e = 0; e < n * n; e++) vd = fmax(vd, fabs(fabs(v1[e]) - fabs(v0[e])));
+            CHECK(ev <= 4 * DBL_EPSILON, "scale %g relative %d: values %.3g", scales[k], relative,
+                  ev);
+            CHECK(vd <= 1e-13, "scale %g relative %d: vectors %.3g", scales[k], relative, vd);
+        }
+    }
+    free(work);
+    free(iwork);
+}
+
 int main(void) {
     rng_seed(7);
     lanes_vs_dlasd4();
     small_eigen();
+    extreme_scales();
     const size_t sizes[] = {1, 2, 3, 5, 17, 64, 151};
     char name[96];
     for (size_t s = 0; s < sizeof sizes / sizeof sizes[0]; s++) {
