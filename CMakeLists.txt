@@ -46,7 +46,7 @@ pkg_check_modules(OPENBLAS REQUIRED IMPORTED_TARGET openblas)
 find_package(Threads REQUIRED)
 
 # ---- kernel sources embedded at build time -------------------------------
-set(MCT_KERNELS common unfold contract candidates)
+set(MCT_KERNELS common unfold contract candidates secular)
 set(MCT_KERNEL_FILES)
 foreach(k ${MCT_KERNELS})
   list(APPEND MCT_KERNEL_FILES ${CMAKE_CURRENT_SOURCE_DIR}/kernels/${k}.cl)
@@ -63,7 +63,8 @@ add_custom_command(
 set(MCT_SOURCES lib/status.c lib/kernels.c lib/context.c lib/tensor.c lib/linalg.c lib/secular.c
                 lib/small_eigen.c lib/parallel.c lib/headroom.c lib/hosvd.c lib/hosvd_host.c
                 lib/database.c lib/recognize.c lib/recognize_fast.c lib/recognize_batch.c
-                lib/recognize_cauchy.c lib/multilinear.c lib/nearest.c lib/loso.c ${MCT_EMBED_C})
+                lib/recognize_cauchy.c lib/multilinear.c lib/nearest.c lib/loso.c lib/secular_cl.c
+                ${MCT_EMBED_C})
 
 # Compiled once, hidden by default: only the declarations marked MCT_API in mocaptensor.h are
 # exported from the shared library. The static library keeps every object's symbols (the

@@ -27,6 +27,7 @@ typedef enum {
     MCT_PROG_UNFOLD,
     MCT_PROG_CONTRACT,
     MCT_PROG_CANDIDATES,
+    MCT_PROG_SECULAR,
     MCT_PROG_COUNT
 } mct_prog_id;
 

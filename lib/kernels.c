@@ -19,7 +19,7 @@ typedef struct {
 } mct_embedded_kernel;
 extern const mct_embedded_kernel mct_embedded_kernels[];
 
-static const char *prog_file[MCT_PROG_COUNT] = {"unfold", "contract", "candidates"};
+static const char *prog_file[MCT_PROG_COUNT] = {"unfold", "contract", "candidates", "secular"};
 
 static const char *embedded(const char *name) {
     for (const mct_embedded_kernel *k = mct_embedded_kernels; k->name; k++)

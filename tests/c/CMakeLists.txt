@@ -1,5 +1,5 @@
 set(MCT_C_TESTS context tensor hosvd recognize errors secular multilinear nearest loso sizes
-    recognize_large)
+    recognize_large secular_cl)
 set(MCT_TEST_ENV "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/pocl-cache")
 if(MCT_SANITIZE) # the suppressions name PoCL and LLVM frames only (the reasons are in the files)
   set(MCT_SUPP ${CMAKE_CURRENT_SOURCE_DIR})
