@@ -36,6 +36,8 @@ __all__ = [
     "read_motion",
 ]
 
+#: bandai_dataset1's file names (its MANIFEST.md): content, style and take in the name.
+BANDAI_PATTERN = "data/dataset-1_{subject}_{action}_{take}.bvh"
 #: Bandai-Namco dataset 1 contents that have all 15 styles (first mode of :func:`load_bandai`).
 BANDAI_CONTENTS = (
     "walk",
@@ -575,7 +577,7 @@ def load_bandai(
     root = _default_root(root, "bandai_dataset1")
     return load_corpus(
         root,
-        pattern="data/dataset-1_{subject}_{action}_{take}.bvh",
+        pattern=BANDAI_PATTERN,
         spec=spec,
         take=take,
         subjects=contents,

@@ -20,11 +20,10 @@ import numpy as np
 
 from ..corpus import (
     BANDAI_CONTENTS,
+    BANDAI_PATTERN,
     BANDAI_STYLES,
     _default_root,
-    _entries_from_csv,
-    _entries_from_pattern,
-    _order,
+    _plan,
     _read_motion,
 )
 from ..features import FeatureSpec, extraction, feature_matrix, feature_names
@@ -96,19 +95,8 @@ def read_takes(
     cell (the tensor methods' fits check that).
     """
     folder = Path(folder)
-    if (pattern is None) == (index_csv is None):
-        raise ValueError("give exactly one of pattern and index_csv")
-    if pattern is not None:
-        entries = _entries_from_pattern(folder, pattern, asf)
-    else:
-        assert index_csv is not None  # exactly one of the two (checked above)
-        entries = _entries_from_csv(folder, index_csv)
-    keep_s = set(_order(subjects, [e["subject"] for e in entries], "subjects"))
-    keep_a = set(_order(actions, [e["action"] for e in entries], "actions"))
-    entries = sorted(
-        (e for e in entries if e["subject"] in keep_s and e["action"] in keep_a),
-        key=lambda e: str(e["path"]),
-    )
+    # the files and their labels as a corpus plans them (no features: the spec is not used)
+    entries = _plan(folder, pattern, index_csv, None, "mean", subjects, actions, asf).entries
     if not entries:
         raise ValueError(f"{folder}: no take of the subjects and actions asked for")
     skeletons: dict = {}
@@ -131,7 +119,7 @@ def named_takes(name: str, root: str | os.PathLike | None = None) -> Takes:
         base = _default_root(root, "bandai_dataset1")
         return read_takes(
             base,
-            pattern="data/dataset-1_{subject}_{action}_{take}.bvh",
+            pattern=BANDAI_PATTERN,
             subjects=BANDAI_CONTENTS,
             actions=BANDAI_STYLES,
         )
