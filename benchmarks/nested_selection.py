@@ -2,6 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/nested_selection.py {hdm05|bandai} [--peers]
         [--methods multilinear,nearest,pca] [--features recognition,...]
+        [--rules accuracy,vote-1se] [--subsets "multilinear,invariant,discriminant;..."]
 
 The product's procedure (:mod:`mocaptensor.recognition.selection`): for each outer held-out
 subject p, every (feature setting, method) of ``selection.GRID`` is scored by leave-one-subject-
@@ -11,7 +12,12 @@ with its Wilson 95% interval, the folds' inner accuracy and the fraction of it t
 kept, each fold's choice, the nested accuracy within each method, the plain (non-nested)
 selection on all subjects, and the times: reading, featurizing (each take once per setting),
 the plain selection and the nested run, as wall and CPU (process) seconds (the nested run within
-each method reuses the models those fitted). ``--peers`` adds
+each method reuses the models those fitted). ``--rules`` (default: every rule of
+:data:`~mocaptensor.recognition.selection_rules.RULES`) scores the nested procedure under each
+selection rule from the same fitted folds (one table row per rule: nested accuracy, its Wilson
+interval, k/n, the folds' inner accuracy, the fraction kept, the mean number of voters), and
+``--subsets`` repeats that for the candidates of the given methods only (one semicolon-separated
+method list per subset: a smaller grid). ``--peers`` adds
 scikit-learn's logistic regression and a 300-tree random forest on the ``recognition`` features
 in the same leave-one-subject-out folds (z-scored per fold), in the same run. The real corpora
 come from MOCAPTENSOR_DATA (default ../shared/data); without them the script says so and exits.
@@ -29,8 +35,19 @@ import mocaptensor as mt
 from mocaptensor.features import FeatureSpec
 from mocaptensor.recognition import selection
 from mocaptensor.recognition.selection import GRID, describe_nested
+from mocaptensor.recognition.selection_rules import RULES
 from mocaptensor.recognition.statistics import wilson_interval
 from mocaptensor.recognition.takes import FeatureCache, named_takes
+
+
+#: Feature options tried as extra grid entries (``--option``): the ``recognition`` preset without
+#: the extremities (hands, fingers, thumbs, toes; hdm05's and bandai's joint names), the
+#: noisiest rotations of optical capture and the least of a whole-body action or style.
+_EXTREMITIES = ("*hand", "*Hand*", "*fingers", "*thumb", "*toes", "Toes_*")
+OPTIONS = {
+    "recognition/no-extremities": (
+        {**GRID.features["recognition"][0], "exclude": _EXTREMITIES}, True),
+}
 
 
 def _clock() -> tuple[float, float]:
@@ -69,6 +86,11 @@ def main() -> None:
     p.add_argument("--methods", help="comma-separated methods of the grid (default: all)")
     p.add_argument("--features", help="comma-separated feature settings of the grid (default: all)")
     p.add_argument("--peers", action="store_true", help="also run the scikit-learn peers")
+    p.add_argument("--rules", help="comma-separated selection rules (default: all)")
+    p.add_argument("--subsets", help="semicolon-separated method lists: smaller grids to score")
+    p.add_argument("--no-within", action="store_true", help="skip the nested runs per method")
+    p.add_argument("--option", choices=sorted(OPTIONS),
+                   help="add this feature option to the grid; rows with and without it")
     args = p.parse_args()
     if mt.corpus.data_root() is None:
         sys.exit("nested_selection: no real corpora (set MOCAPTENSOR_DATA); nothing to do")
@@ -76,6 +98,9 @@ def main() -> None:
         features=args.features.split(",") if args.features else None,
         methods=args.methods.split(",") if args.methods else None,
     )
+    if args.option:
+        grid = selection.Grid({**grid.features, args.option: OPTIONS[args.option]}, grid.methods,
+                              grid.rule)  # fmt: skip
     t = _clock()
     takes = named_takes(args.corpus)
     print(f"{args.corpus}: {len(takes)} takes of {len(set(takes.subjects))} subjects read "
@@ -85,22 +110,53 @@ def main() -> None:
     for kwargs, _ in grid.features.values():
         cache.vectors(FeatureSpec(**kwargs))
     print(f"featurized {len(grid.features)} settings ({_since(t)})")
+    if args.option:
+        names = [n for n in cache.names(FeatureSpec(**grid.features["recognition"][0]))
+                 if n not in set(cache.names(FeatureSpec(**grid.features[args.option][0])))]
+        print(f"  {args.option} drops {len(names)} features: {sorted({n.split('.')[0] for n in names})}")
     mt.MotionRecognizer(method="multilinear").fit(  # the OpenCL kernels, built once per process
         np.eye(4), [0, 1, 0, 1], subjects=[0, 0, 1, 1])  # fmt: skip
     S, L = takes.subjects, takes.labels
     search = selection._Search(cache, S, L, grid)  # one search: the runs below share its fits
     t = _clock()
+    for m in grid.methods:  # the plain selection's fits, one method at a time (shared below)
+        tm = _clock()
+        search.select(sorted(set(S)), [c for c in grid.candidates() if c[1] == m])
+        print(f"  plain selection's folds of method {m}: {_since(tm)}")
     plain = search.select(sorted(set(S)))
-    print(f"plain selection on all subjects ({len(grid.candidates())} candidates, {_since(t)}):")
+    print(f"plain selection on all subjects ({len(grid.candidates())} candidates, rule "
+          f"{grid.rule}, {_since(t)}):")  # fmt: skip
     print("  " + plain.describe())
     t = _clock()
     res = selection._nested(search)
-    print(f"nested ({_since(t)}):")
+    print(f"nested, grid rule {grid.rule} ({_since(t)}):")
     for line in describe_nested(res):
         print("  " + line)
     for fold in res.folds:
         print(f"  outer {fold.subject}: {fold.correct}/{fold.queries}, {fold.selection.describe()}")
-    if len(grid.methods) > 1:
+    rules = args.rules.split(",") if args.rules else list(RULES)
+    subsets = [("all methods", None)] + [
+        (f"without {args.option}", [c for c in grid.candidates() if c[0] != args.option])
+        for _ in ([1] if args.option else [])] + [
+        (f"methods {ms}", [c for c in grid.candidates() if c[1] in ms.split(",")])
+        for ms in (args.subsets.split(";") if args.subsets else [])
+    ]
+    print("| corpus | candidates | rule | nested accuracy [Wilson] | k/n | inner | kept "
+          "| mean voters | CPU s |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
+    for label, cands in subsets:
+        for rule in rules:
+            t = _clock()
+            r = selection._nested(search, cands, rule=rule)
+            cpu = time.process_time() - t[1]
+            k, n = int(np.trace(r.confusion)), len(r.predictions)
+            lo, hi = wilson_interval(k, n)
+            voters = np.mean([len(f.selection.voters) for f in r.folds])
+            print(f"| {args.corpus} | {label} ({len(cands or grid.candidates())}) | {rule} | "
+                  f"{100 * r.accuracy:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] | {k}/{n} | "
+                  f"{100 * r.inner_accuracy:.1f}% | {100 * r.kept:.1f}% | {voters:.1f} | "
+                  f"{cpu:.1f} |")  # fmt: skip
+    if len(grid.methods) > 1 and not args.no_within:
         for m in grid.methods:
             r = selection._nested(search, [c for c in grid.candidates() if c[1] == m])
             k = int(np.trace(r.confusion))

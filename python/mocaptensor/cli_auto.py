@@ -103,7 +103,7 @@ def _grid(args: argparse.Namespace) -> Grid:
     else:
         methods = {args.method: {"method": args.method, "criterion": args.criterion,
                                  "path": args.path}}  # fmt: skip
-    return Grid(features, methods)
+    return Grid(features, methods, GRID.rule)
 
 
 def _names(labels: list) -> str:

@@ -97,7 +97,8 @@ def test_nested_is_the_hand_made_procedure(gait):
         res.accuracy / inner)
 
 
-def test_the_outer_test_subject_never_reaches_the_selection(gait, monkeypatch):
+@pytest.mark.parametrize("rule", ["accuracy", "vote-all"])  # a vote reads every candidate's folds
+def test_the_outer_test_subject_never_reaches_the_selection(gait, monkeypatch, rule):
     motions, S, L = gait
     spec = FeatureSpec(n_frames=16, summary="stats")
     X = np.stack([mt.features(x, spec) for x in motions])
@@ -113,7 +114,8 @@ def test_the_outer_test_subject_never_reaches_the_selection(gait, monkeypatch):
             return super().fit(X)
 
     grid = sel.Grid({"spy": ({"n_frames": 16, "summary": "stats"}, Spy(spec))},
-                    {"nearest": {"method": "nearest"}, "multilinear": {"method": "multilinear"}})
+                    {"nearest": {"method": "nearest"}, "multilinear": {"method": "multilinear"}},
+                    rule)
     real_select, real_fold, real_model = sel._Search.select, sel._Search.fold, sel._Search.model
 
     def select(self, subjects, *rest):
@@ -147,10 +149,11 @@ def test_the_outer_test_subject_never_reaches_the_selection(gait, monkeypatch):
     swapped = [("sad" if lab == "normal" else "normal" if lab == "sad" else lab) if s == p
                else lab for s, lab in zip(S, L)]  # fmt: skip
     monkeypatch.undo()
-    plain = sel.Grid({"z": ({"n_frames": 16, "summary": "stats"}, True)}, grid.methods)
+    plain = sel.Grid({"z": ({"n_frames": 16, "summary": "stats"}, True)}, grid.methods, rule)
     a = sel.nested_leave_one_subject_out(motions, S, L, plain)
     b = sel.nested_leave_one_subject_out(motions, S, swapped, plain)
     assert b.folds[0].selection.scores == a.folds[0].selection.scores
+    assert b.folds[0].selection.margins == a.folds[0].selection.margins
     assert b.folds[1].selection.scores != a.folds[1].selection.scores  # the test can fail
 
 
@@ -215,8 +218,121 @@ def test_bad_grids_and_inputs_name_themselves(gait):
 
 def test_every_default_candidate_is_a_valid_setting():
     assert sel.GRID.candidates()[0] == ("recognition", "multilinear")
+    assert sel.GRID.rule == "vote-1se"
+    assert sel.grid_for("auto", "auto").rule == sel.GRID.restrict(methods=["pca"]).rule == "vote-1se"
     for f, (kwargs, z) in sel.GRID.features.items():
         FeatureSpec(**kwargs)
         assert isinstance(z, bool), f
     for m, params in sel.GRID.methods.items():
         assert params["method"] in mt.METHODS, m
+
+
+# -- selection rules: the soft vote against hand-computed references ----------------------------
+
+from mocaptensor.recognition import selection_rules as rules  # noqa: E402
+
+
+def test_standardized_margins_and_vote_by_hand():
+    s = np.array([[1.0, 2.0, 3.0], [5.0, 5.0, 5.0], [0.0, np.inf, 2.0]])
+    z = rules.standardized(s)
+    sd = np.sqrt(2.0 / 3.0)  # population std of (1, 2, 3)
+    np.testing.assert_allclose(z[0], [-1 / sd, 0.0, 1 / sd], rtol=1e-15)
+    np.testing.assert_array_equal(z[1], [0.0, 0.0, 0.0])  # all equal: no preference
+    np.testing.assert_allclose(z[2], [-1.0, 1.0, 1.0], rtol=1e-15)  # unknown action = worst
+    np.testing.assert_allclose(rules.margins(z, np.array([0, 1, 2])), [1 / sd, 0.0, -2.0])
+    a = np.array([[0.0, 1.0], [2.0, -1.0]])
+    b = np.array([[3.0, -2.5], [0.0, 0.5]])  # mean: [[1.5, -0.75], [1.0, -0.25]]
+    np.testing.assert_array_equal(rules.soft_vote([a, b]), [1, 1])
+    np.testing.assert_array_equal(rules.soft_vote([a]), [0, 1])
+    np.testing.assert_array_equal(rules.soft_vote([np.zeros((1, 3))]), [0])  # ties: first
+
+
+def test_rule_members_by_hand():
+    order = ["a", "b", "c", "d"]
+    acc = {"a": 0.90, "b": 0.95, "c": 0.95, "d": 0.93}
+    mar = {"a": 1.0, "b": 0.2, "c": 0.7, "d": 3.0}
+    n = 100  # one SE at 0.95: sqrt(0.95 * 0.05 / 100) = 0.0218
+    assert rules.members("accuracy", acc, mar, order, n) == ["b"]
+    assert rules.members("margin", acc, mar, order, n) == ["c"]
+    assert rules.members("vote-tie", acc, mar, order, n) == ["b", "c"]
+    assert rules.members("vote-1se", acc, mar, order, n) == ["b", "c", "d"]
+    assert rules.members("vote-all", acc, mar, order, n) == ["b", "c", "d", "a"]
+    assert rules.members("vote-1se", {"a": 1.0, "b": 1.0, "c": 0.99}, mar, order, n) == ["a", "b"]
+    with pytest.raises(ValueError, match=r"rule: expected one of"):
+        rules.members("best", acc, mar, order, n)
+    with pytest.raises(ValueError, match=r"rule: expected one of"):
+        sel.Grid(GRID.features, GRID.methods, "best")
+
+
+def _hand_standardized(s):
+    s = np.array(s, dtype=float)
+    out = np.empty_like(s)
+    for q, row in enumerate(s):
+        sd = row.std()
+        out[q] = (row - row.mean()) / sd if sd > 0 else 0.0
+    return out
+
+
+@pytest.mark.parametrize("rule", ["vote-1se", "vote-all"])
+def test_nested_vote_is_the_hand_made_soft_vote(gait, rule):
+    motions, S, L = gait
+    grid = sel.Grid(GRID.features, GRID.methods, rule)
+    res = sel.nested_leave_one_subject_out(motions, S, L, grid)
+    vectors = {f: np.stack([mt.features(x, FeatureSpec(**kw)) for x in motions])
+               for f, (kw, _) in GRID.features.items()}  # fmt: skip
+    classes = sorted(set(L))
+    for fold in res.folds:
+        p = fold.subject
+        keep = [k for k, s in enumerate(S) if s != p]
+        test = [k for k, s in enumerate(S) if s == p]
+        inner = {}
+        for f, m in GRID.candidates():
+            norm = _normalizer(GRID.features[f][1], FeatureSpec(**GRID.features[f][0]))
+            inner[(f, m)] = mt.leave_one_subject_out(
+                vectors[f][keep], [S[k] for k in keep], [L[k] for k in keep], method=m,
+                normalizer=norm)  # fmt: skip
+        accs = {c: r.accuracy for c, r in inner.items()}
+        best = max(accs.values())
+        tol = 0.0 if rule == "vote-all" else np.sqrt(best * (1 - best) / len(keep))
+        voters = [c for c in GRID.candidates() if rule == "vote-all" or accs[c] >= best - tol - 1e-12]
+        assert sorted(fold.selection.voters) == sorted(voters)
+        # the vote's inner accuracy: the members' inner folds averaged
+        mean_z = sum(_hand_standardized(inner[c].action_scores) for c in voters) / len(voters)
+        truth = [x.true for x in inner[voters[0]].predictions]
+        hits = sum(classes[j] == t for j, t in zip(mean_z.argmin(axis=1), truth))
+        assert fold.selection.inner_accuracy == pytest.approx(hits / len(keep), abs=1e-15)
+        # the outer answer: every member fitted on the others, its test scores standardized
+        total = 0.0
+        for f, m in voters:
+            norm = _normalizer(GRID.features[f][1], FeatureSpec(**GRID.features[f][0]))
+            model = mt.MotionRecognizer(method=m, normalizer=norm).fit(
+                vectors[f][keep], [L[k] for k in keep], subjects=[S[k] for k in keep])
+            assert model.classes_.tolist() == classes
+            total = total + _hand_standardized(model.action_scores(vectors[f][test]))
+        pred = [classes[j] for j in (total / len(voters)).argmin(axis=1)]
+        assert [x.predicted for x in res.predictions if x.subject == p] == pred
+        assert fold.correct == sum(a == L[k] for a, k in zip(pred, test))
+
+
+def test_vote_is_deterministic_and_auto_recognizer_votes(gait):
+    motions, S, L = gait
+    grid = sel.Grid(GRID.features, GRID.methods, "vote-all")
+    a = sel.nested_leave_one_subject_out(motions, S, L, grid)
+    b = sel.nested_leave_one_subject_out(motions, S, L, grid)
+    assert a.predictions == b.predictions
+    assert [f.selection.voters for f in a.folds] == [f.selection.voters for f in b.folds]
+    assert [f.selection.margins for f in a.folds] == [f.selection.margins for f in b.folds]
+    model = sel.AutoRecognizer(grid).fit(motions[:-3], L[:-3], subjects=S[:-3])
+    choice = model.selection_
+    assert len(choice.voters) == len(GRID.candidates()) and "soft vote of 6" in choice.describe()
+    with pytest.raises(ValueError, match=r"a vote of 6 candidates has no single recognizer"):
+        choice.recognizer()
+    total = 0.0
+    for f, m in choice.voters:
+        spec = FeatureSpec(**GRID.features[f][0])
+        X = np.stack([mt.features(x, spec) for x in motions])
+        rec = mt.MotionRecognizer(method=m, normalizer=_normalizer(GRID.features[f][1], spec))
+        rec.fit(X[:-3], L[:-3], subjects=S[:-3])
+        total = total + _hand_standardized(rec.action_scores(X[-3:]))
+    expected = [sorted(set(L[:-3]))[j] for j in total.argmin(axis=1)]
+    assert model.predict(motions[-3:]).tolist() == expected

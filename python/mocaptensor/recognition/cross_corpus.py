@@ -122,7 +122,7 @@ def compatible_features(
             "skeleton-independent (every channel belongs to a named joint); cross two corpora "
             "with the same joint names, or a common subset of joints (FeatureSpec include=)"
         )
-    return Grid(keep, grid.methods), dropped
+    return Grid(keep, grid.methods, grid.rule), dropped
 
 
 def cross_corpus(
@@ -189,10 +189,7 @@ def cross_corpus(
             f, m, spec, _normalizer(grid.features[f][1], spec), dict(grid.methods[m]),
             float("nan"), 0, _unique_sorted(fit_subjects),
         )  # fmt: skip
-    model = choice.recognizer().fit(
-        fit_cache.vectors(choice.spec), fit_labels, subjects=fit_subjects
-    )
-    predicted = model.predict(query_cache.vectors(choice.spec)).tolist()
+    predicted = choice.fit(fit_cache, fit_labels, fit_subjects).predict(query_cache).tolist()
     truth = [mapped[k] for k in query_takes]
     classes = _label_array(_unique_sorted(shared))
     ci = {c: k for k, c in enumerate(classes.tolist())}

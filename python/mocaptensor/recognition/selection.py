@@ -5,8 +5,9 @@ whether to z-score per channel) and methods (:class:`MotionRecognizer` parameter
 :data:`~mocaptensor.recognition.METHODS`). Adding a feature option or a method is one line there.
 
 :func:`select` scores every (feature setting, method) pair by leave-one-subject-out over the
-subjects it is given and returns the best (:class:`Selection`: the choice, its inner accuracy and
-every candidate's). :func:`nested_leave_one_subject_out` is the honest estimate of that whole
+subjects it is given and makes the choice by the grid's rule (:mod:`.selection_rules`: the best
+candidate, or a soft vote of the candidates within one standard error of the best), returned as
+a :class:`Selection` (the choice, its inner accuracy and every candidate's). :func:`nested_leave_one_subject_out` is the honest estimate of that whole
 procedure: for each outer subject p, :func:`select` runs on the other subjects only, and p's takes
 are recognized with its choice, so the outer test subject never influences the selection.
 :class:`AutoRecognizer` is the same as an estimator over motions.
@@ -31,6 +32,15 @@ from ..features import FeatureNormalizer, FeatureSpec
 from ..features.presets import FEATURE_PRESETS
 from ..mocap.motion import Motion
 from .estimator import MotionRecognizer, _label_array, _unique_sorted
+from .selection_rules import (
+    Committee,
+    aligned,
+    check_rule,
+    margins,
+    members,
+    soft_vote,
+    standardized,
+)
 from .statistics import wilson_interval
 from .takes import FeatureCache
 from .validation import LOSOResult, Prediction
@@ -59,10 +69,14 @@ class Grid:
         not; an unfitted transformer (``fit(X)``, ``transform(X)``) is used as given.
     methods : mapping of str to dict
         Method name -> :class:`MotionRecognizer` keyword arguments (``method`` among them).
+    rule : str, optional
+        How the inner scores make the choice, one of :data:`~.selection_rules.RULES`
+        (default ``"accuracy"``: the single best candidate, ties to the earlier entry).
     """
 
     features: Mapping[str, tuple[dict[str, Any], Any]]
     methods: Mapping[str, dict[str, Any]]
+    rule: str = "accuracy"
 
     def __post_init__(self) -> None:
         if not self.features or not self.methods:
@@ -78,14 +92,16 @@ class Grid:
             FeatureSpec(**entry[0])  # a bad field fails here, naming itself
         for name, params in self.methods.items():
             MotionRecognizer(**params)._check_params()
+        check_rule(self.rule)
 
     def restrict(
         self, features: Sequence[str] | None = None, methods: Sequence[str] | None = None
     ) -> Grid:
         """This grid with only the named feature settings and methods (None: all)."""
         return Grid(
-            _pick(self.features, features, "features"), _pick(self.methods, methods, "methods")
-        )
+            _pick(self.features, features, "features"), _pick(self.methods, methods, "methods"),
+            self.rule,
+        )  # fmt: skip
 
     def candidates(self) -> list[tuple[str, str]]:
         """Every (feature setting, method), in grid order (the order that breaks ties)."""
@@ -104,8 +120,12 @@ def _pick(table: Mapping[str, Any], names: Sequence[str] | None, what: str) -> d
 _T = {"n_frames": 32}  # every trajectory and summary of the grid starts from 32 frames
 _Q, _P, _E, _SV = "quaternion", "positions", "euler", "stats+velocity"
 
-#: The candidates of ``--features auto --method auto``. Ties go to the earlier entry (feature
-#: settings first, then methods), so the settings that held on both shared corpora come first.
+#: The candidates of ``--features auto --method auto`` and their rule: the soft vote of the
+#: candidates within one standard error of the best inner accuracy (``"vote-1se"``; under
+#: nested leave-one-subject-out 100.0% on hdm05_subset and 77.0% on bandai_dataset1, against
+#: 98.3% and 75.2% for the single best, docs/results.md). The best of them, and the single
+#: choice of rule ``"accuracy"``, is the earliest among equals (feature settings first, then
+#: methods), so the settings that held on both shared corpora come first.
 #: Angle trajectories (Euler, quaternion) are left out: in the nested runs of docs/results.md no
 #: fold chose them, and with T in the thousands they took most of the selection's time; a line
 #: such as ``"quaternion/trajectory/z": ({**_T, "representation": _Q}, True)`` adds them back.
@@ -129,6 +149,7 @@ GRID = Grid(
         "invariant": {"method": "invariant"},
         "discriminant": {"method": "discriminant"},
     },
+    rule="vote-1se",
 )
 
 
@@ -157,6 +178,16 @@ class Selection:
     skipped : dict of (str, str) to str
         Candidates that could not be fitted, and why (a tensor method needs every
         (subject, action) cell, for instance).
+    members : list of (str, str)
+        The candidates the choice consists of, best first: ``[(features, method)]`` for a
+        single choice, the voters of a soft vote (``features``, ``method``: its best one).
+    rule : str
+        The rule that made the choice (:data:`~.selection_rules.RULES`).
+    margins : dict of (str, str) to float
+        Mean inner margin of every candidate that could be fitted.
+
+    For a vote, ``inner_accuracy`` is the vote's own leave-one-subject-out accuracy over
+    `subjects` (its members' inner folds averaged).
     """
 
     features: str
@@ -169,17 +200,54 @@ class Selection:
     subjects: list
     scores: dict[tuple[str, str], float] = field(default_factory=dict)
     skipped: dict[tuple[str, str], str] = field(default_factory=dict)
+    members: list[tuple[str, str]] = field(default_factory=list)
+    rule: str = "accuracy"
+    margins: dict[tuple[str, str], float] = field(default_factory=dict)
+    grid: Grid | None = None
+
+    @property
+    def voters(self) -> list[tuple[str, str]]:
+        """``members``, or ``[(features, method)]`` where none were recorded."""
+        return list(self.members) or [(self.features, self.method)]
 
     def recognizer(self) -> MotionRecognizer:
-        """An unfitted :class:`MotionRecognizer` of the chosen method and normalizer."""
+        """An unfitted :class:`MotionRecognizer` of the chosen method and normalizer (a single
+        choice; a vote of several candidates is fitted by :meth:`fit`)."""
+        if len(self.voters) > 1:
+            raise ValueError(
+                f"selection: a vote of {len(self.voters)} candidates has no single recognizer; "
+                "use Selection.fit(takes, labels, subjects)"
+            )
         return MotionRecognizer(**self.params, normalizer=copy.deepcopy(self.normalizer))
+
+    def fit(
+        self, motions: Sequence[Motion] | FeatureCache, labels: Sequence[Hashable],
+        subjects: Sequence[Hashable],
+    ) -> Committee:  # fmt: skip
+        """Every member fitted on these takes (:class:`~.selection_rules.Committee`)."""
+        cache = _cache(motions)
+        fitted = []
+        for f, m in self.voters:
+            if self.grid is None or (f, m) == (self.features, self.method):
+                spec, norm, params = self.spec, self.normalizer, self.params
+            else:
+                spec = FeatureSpec(**self.grid.features[f][0])
+                norm, params = _normalizer(self.grid.features[f][1], spec), self.grid.methods[m]
+            model = MotionRecognizer(**params, normalizer=copy.deepcopy(norm))
+            fitted.append((spec, model.fit(cache.vectors(spec), list(labels),
+                                           subjects=list(subjects))))  # fmt: skip
+        return Committee(fitted, _label_array(_unique_sorted(labels)))
 
     def describe(self) -> str:
         """One line: the choice and its inner accuracy with its Wilson interval."""
         k = round(self.inner_accuracy * self.inner_queries)
         lo, hi = wilson_interval(k, self.inner_queries)
+        vote = len(self.voters)
+        head = (f"soft vote of {vote} candidates ({self.rule}), best features {self.features}, "
+                f"method {self.method}" if vote > 1 else
+                f"features {self.features}, method {self.method}")  # fmt: skip
         return (
-            f"features {self.features}, method {self.method}: inner leave-one-subject-out "
+            f"{head}: inner leave-one-subject-out "
             f"{100 * self.inner_accuracy:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}] "
             f"({k}/{self.inner_queries}, {len(self.subjects)} subjects, "
             f"{len(self.scores)} candidates)"
@@ -219,8 +287,12 @@ class _Search:
         self.rows: dict[Hashable, np.ndarray] = {
             s: np.flatnonzero([t == s for t in self.subjects]) for s in _unique_sorted(subjects)
         }
+        self.classes = _label_array(_unique_sorted(self.labels))
+        self.index = {c: k for k, c in enumerate(self.classes.tolist())}
+        self.truth = np.array([self.index[c] for c in self.labels], dtype=np.int64)
         self._models: dict[tuple, MotionRecognizer | str] = {}
         self._folds: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._z: dict[tuple, np.ndarray] = {}  # standardized action scores of every fold
 
     def spec(self, f: str) -> FeatureSpec:
         return FeatureSpec(**self.grid.features[f][0])
@@ -255,19 +327,37 @@ class _Search:
             if isinstance(model, str):
                 raise ValueError(model)
             X = self.cache.vectors(self.spec(f))[self.rows[test]]
-            _, best = model._best(X)
+            raw, best = model._best(X)
             pred = np.asarray(model.classes_)[best[:, 1]]
             near = [model.subjects_.tolist()[i] if i >= 0 else None for i in best[:, 0]]
             self._folds[key] = (pred, np.asarray(near, dtype=object))
+            actions = model._adapter.action_scores(raw, model)
+            self._z[key] = standardized(aligned(actions, model.classes_.tolist(), self.index))
             if all((f, m, train, s) in self._folds for s in self.rows if s not in train):
                 del self._models[(f, m, train)]  # every subject it can test has been scored
         return self._folds[key]
 
+    def zscores(self, f: str, m: str, train: frozenset, test: Hashable) -> np.ndarray:
+        """(Q, N) standardized action scores of `test`'s takes by the model of `train`
+        (columns: ``self.classes``); computed with :meth:`fold`."""
+        self.fold(f, m, train, test)
+        return self._z[(f, m, train, test)]
+
+    def vote(self, voters: Sequence[tuple[str, str]], train: frozenset, test: Hashable
+             ) -> np.ndarray:  # fmt: skip
+        """(Q,) predicted labels of `test`'s takes: one voter's, or the soft vote of all."""
+        if len(voters) == 1:
+            return self.fold(*voters[0], train, test)[0]
+        return np.asarray(self.classes[soft_vote([self.zscores(f, m, train, test)
+                                                  for f, m in voters])])  # fmt: skip
+
     def select(
-        self, subjects: Sequence[Hashable], candidates: Sequence[tuple[str, str]] | None = None
-    ) -> Selection:
+        self, subjects: Sequence[Hashable], candidates: Sequence[tuple[str, str]] | None = None,
+        rule: str | None = None,
+    ) -> Selection:  # fmt: skip
         """Leave-one-subject-out over `subjects` (and their takes only) for every candidate
-        (default: the grid's)."""
+        (default: the grid's), the choice made by `rule` (default: the grid's)."""
+        rule = check_rule(self.grid.rule if rule is None else rule)
         order = list(self.grid.candidates() if candidates is None else candidates)
         subjects = list(subjects)
         if len(subjects) < 2:
@@ -275,26 +365,35 @@ class _Search:
         everyone = frozenset(subjects)
         n = sum(len(self.rows[s]) for s in subjects)
         scores: dict[tuple[str, str], float] = {}
+        margin: dict[tuple[str, str], float] = {}
         skipped: dict[tuple[str, str], str] = {}
         for f, m in order:
-            correct = 0
+            correct, sides = 0, []
             try:
                 for q in subjects:
                     pred, _ = self.fold(f, m, everyone - {q}, q)
                     correct += sum(p == self.labels[k] for p, k in zip(pred.tolist(), self.rows[q]))
+                    sides.append(margins(self.zscores(f, m, everyone - {q}, q),
+                                         self.truth[self.rows[q]]))  # fmt: skip
             except ValueError as e:
                 skipped[(f, m)] = str(e)
                 continue
             scores[(f, m)] = correct / n
+            margin[(f, m)] = float(np.mean(np.concatenate(sides)))
         if not scores:
             reasons = "; ".join(f"{f}/{m}: {why}" for (f, m), why in list(skipped.items())[:2])
             raise ValueError(f"select: no candidate could be fitted ({reasons})")
-        rank = {c: k for k, c in enumerate(order)}
-        f, m = max(scores, key=lambda c: (scores[c], -rank[c]))
+        voters = members(rule, scores, margin, order, n)
+        f, m = voters[0]
+        inner = scores[(f, m)]
+        if len(voters) > 1:  # the vote's own leave-one-subject-out over these subjects
+            hits = sum(int(np.sum(self.vote(voters, everyone - {q}, q) == self.classes[
+                self.truth[self.rows[q]]])) for q in subjects)  # fmt: skip
+            inner = hits / n
         spec = self.spec(f)
         return Selection(
             f, m, spec, _normalizer(self.grid.features[f][1], spec), dict(self.grid.methods[m]),
-            scores[(f, m)], n, subjects, scores, skipped,
+            inner, n, subjects, scores, skipped, voters, rule, margin, self.grid,
         )  # fmt: skip
 
 
@@ -312,7 +411,8 @@ def select(
 
     Every candidate of `grid` is scored by leave-one-subject-out over the given takes (each
     subject's takes recognized by a model of the others', its normalizer fitted on those); the
-    best accuracy wins, ties going to the earlier entry of the grid.
+    grid's rule (:mod:`~.selection_rules`) makes the choice from those folds: the best accuracy
+    (ties: the earlier entry of the grid), or a soft vote of the candidates near the best.
 
     Parameters
     ----------
@@ -326,7 +426,8 @@ def select(
     Returns
     -------
     Selection
-        The choice, its inner accuracy and every candidate's.
+        The choice, its inner accuracy and every candidate's (a vote's inner accuracy is the
+        vote's own, see :class:`Selection`).
     """
     grid = GRID if grid is None else grid
     search = _Search(_cache(motions), subjects, labels, grid)
@@ -407,8 +508,9 @@ def nested_leave_one_subject_out(
 
 
 def _nested(
-    search: _Search, candidates: Sequence[tuple[str, str]] | None = None, progress: bool = False
-) -> NestedResult:
+    search: _Search, candidates: Sequence[tuple[str, str]] | None = None, progress: bool = False,
+    rule: str | None = None,
+) -> NestedResult:  # fmt: skip
     """:func:`nested_leave_one_subject_out` over `search`'s takes and the given candidates (a
     part of its grid: runs over several parts share the fitted models)."""
     import sys
@@ -423,8 +525,9 @@ def _nested(
     folds: list[NestedFold] = []
     for p in people:
         others = [s for s in people if s != p]
-        choice = search.select(others, candidates)
+        choice = search.select(others, candidates, rule)
         pred, near = search.fold(choice.features, choice.method, frozenset(others), p)
+        pred = search.vote(choice.voters, frozenset(others), p)
         truth = [search.labels[k] for k in search.rows[p]]
         for t, y, ns in zip(truth, pred.tolist(), near.tolist()):
             confusion[ci[t], ci[y]] += 1
@@ -454,9 +557,11 @@ class AutoRecognizer(ClassifierMixin, BaseEstimator):
     selection_ : Selection
         The choice and its inner accuracy.
     spec_ : FeatureSpec
-        The chosen feature setting (queries are featurized with it).
+        The chosen feature setting (of the best member, for a vote).
     recognizer_ : MotionRecognizer
-        The chosen method fitted on the training takes' features.
+        The chosen method fitted on the training takes' features (the best member's).
+    committee_ : Committee
+        Every member fitted (one, or the voters of a soft vote): it answers :meth:`predict`.
     classes_ : ndarray
         Sorted unique action labels.
 
@@ -482,11 +587,9 @@ class AutoRecognizer(ClassifierMixin, BaseEstimator):
         """
         cache = _cache(X)
         self.selection_ = select(cache, subjects, y, self.grid)
-        self.spec_ = self.selection_.spec
-        self.recognizer_ = self.selection_.recognizer().fit(
-            cache.vectors(self.spec_), list(y), subjects=list(subjects)
-        )
-        self.classes_ = self.recognizer_.classes_
+        self.committee_ = self.selection_.fit(cache, y, subjects)
+        self.spec_, self.recognizer_ = self.committee_.fitted[0]
+        self.classes_ = self.committee_.classes_
         return self
 
     def _vectors(self, X: Sequence[Motion] | FeatureCache) -> np.ndarray:
@@ -495,10 +598,12 @@ class AutoRecognizer(ClassifierMixin, BaseEstimator):
 
     def predict(self, X: Sequence[Motion] | FeatureCache) -> np.ndarray:
         """The recognized action of each motion (entries of ``classes_``)."""
-        return self.recognizer_.predict(self._vectors(X))
+        check_is_fitted(self, "committee_")
+        return self.committee_.predict(_cache(X))
 
     def predict_subject(self, X: Sequence[Motion] | FeatureCache) -> np.ndarray:
-        """The training subject each motion is most like (see :class:`MotionRecognizer`)."""
+        """The training subject each motion is most like, by the best member (see
+        :class:`MotionRecognizer`)."""
         return self.recognizer_.predict_subject(self._vectors(X))
 
 
@@ -514,7 +619,7 @@ def grid_for(features: str, method: str, grid: Grid | None = None) -> Grid:
             )
         feats = {features: FEATURE_PRESETS[features]}
     methods = dict(grid.methods) if method == "auto" else {method: {"method": method}}
-    return Grid(feats, methods)
+    return Grid(feats, methods, grid.rule)
 
 
 def describe_nested(res: NestedResult) -> list[str]:
@@ -529,5 +634,9 @@ def describe_nested(res: NestedResult) -> list[str]:
     ]
     for (f, m), who in res.choices().items():
         lines.append(f"  chosen: features {f}, method {m} (outer folds {', '.join(map(str, who))})")
+    votes = [len(f.selection.voters) for f in res.folds]
+    if max(votes, default=1) > 1:
+        lines.append(f"  (rule {res.folds[0].selection.rule}: each fold's soft vote of "
+                     f"{', '.join(map(str, votes))} candidates; chosen = the best of them)")
     return lines
 
