@@ -198,9 +198,11 @@ def test_positions_features_of_markers_need_heading_none(tmp_path):
             "positions: a motion of unconnected points (markers) has no orientation to take a "
             "heading from; use FeatureSpec(heading=None), not heading='mean'")):  # fmt: skip
         features(motion, FeatureSpec(representation="positions"))
-    still = read_c3d(write_c3d(tmp_path / "still.c3d", np.ones((5, 3, 3)), ["A", "B", "C"]))
-    with pytest.raises(ValueError, match="^positions: the points all coincide in the first "
-                                         "frame$"):  # fmt: skip
+    still_path = write_c3d(tmp_path / "still.c3d", np.ones((5, 3, 3)), ["A", "B", "C"])
+    still = read_c3d(still_path)
+    # a features error names the file first (features.naming_source)
+    with pytest.raises(ValueError, match=rf"^{re.escape(str(still_path))}: positions: the points "
+                                         "all coincide in the first frame$"):  # fmt: skip
         features(still, POSITIONS)
 
 
