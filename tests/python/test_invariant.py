@@ -17,7 +17,7 @@ from sklearn.linear_model import LogisticRegression
 import mocaptensor as mct
 from mocaptensor.recognition.discriminant import DiscriminantModel
 from mocaptensor.recognition.invariant import InvariantModel, people_deviations, people_subspace
-from mocaptensor.recognition.logistic import SoftmaxRegression
+from mocaptensor.recognition.logistic import SoftmaxRegression, _fit_lbfgs
 from mocaptensor.testing.reference_invariant import people_aware_classify
 
 
@@ -41,6 +41,49 @@ def test_softmax_regression_is_sklearns_objective():
         SoftmaxRegression(C=0)
     with pytest.raises(ValueError, match="y: expected"):
         SoftmaxRegression().fit(X, L, 3)
+
+
+def _penalized_loss(X, L, C, coef, intercept):
+    """The objective the fit minimizes, written out: the check on the span fit's optimum."""
+    z = X @ coef.T + intercept
+    zmax = z.max(axis=1, keepdims=True)
+    lse = zmax[:, 0] + np.log(np.exp(z - zmax).sum(axis=1))
+    return float(np.sum(lse - z[np.arange(len(L)), L]) + 0.5 / C * np.sum(coef * coef))
+
+
+@pytest.mark.parametrize("S, T, rank", [(40, 300, 40), (24, 25, 24), (30, 120, 12)])
+def test_softmax_regression_in_the_row_span_is_the_direct_fit(S, T, rank):
+    # S < T: the fit runs on R^T of X^T = Q R; the direct L-BFGS on X must give the same optimum
+    rng = np.random.default_rng(6)
+    K, C = 4, 0.5
+    L = np.arange(S) % K
+    A = rng.standard_normal((S, rank)) + 1.5 * rng.standard_normal((K, rank))[L]
+    X = A @ rng.standard_normal((rank, T)) / np.sqrt(rank)  # rank < S: R^T is singular
+    span = SoftmaxRegression(C=C).fit(X, L, K)
+    onehot = np.eye(K)[L]
+    W, b = _fit_lbfgs(X, onehot, 1.0 / C, span.tol, span.max_iter)
+    np.testing.assert_allclose(span.coef_, W.T, rtol=0, atol=1e-5 * np.abs(W).max())
+    np.testing.assert_allclose(span.intercept_, b, rtol=0, atol=1e-5 * np.abs(W).max())
+    want = _penalized_loss(X, L, C, W.T, b)
+    assert abs(_penalized_loss(X, L, C, span.coef_, span.intercept_) - want) <= 1e-10 * want
+    Qs = rng.standard_normal((50, T))
+    direct = X @ W + b, Qs @ W + b
+    for q, z in zip((X, Qs), direct):
+        np.testing.assert_array_equal(span.decision_function(q).argmax(axis=1), z.argmax(axis=1))
+    again = SoftmaxRegression(C=C).fit(X, L, K)  # deterministic: the same bits twice
+    np.testing.assert_array_equal(again.coef_, span.coef_)
+    np.testing.assert_array_equal(again.intercept_, span.intercept_)
+    assert span.coef_.shape == (K, T) and span.coef_.flags.c_contiguous
+
+
+def test_softmax_regression_with_as_many_takes_as_features_is_the_direct_fit():
+    rng = np.random.default_rng(7)
+    for S, T in [(40, 40), (60, 12)]:
+        X, L = rng.standard_normal((S, T)), np.arange(S) % 3
+        ours = SoftmaxRegression().fit(X, L, 3)
+        W, b = _fit_lbfgs(X, np.eye(3)[L], 1.0, ours.tol, ours.max_iter)
+        np.testing.assert_array_equal(ours.coef_, W.T)  # no reparametrization: the same bits
+        np.testing.assert_array_equal(ours.intercept_, b)
 
 
 def test_people_subspace_holds_the_people_offsets():
