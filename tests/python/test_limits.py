@@ -104,12 +104,13 @@ def test_cli_people_too_many(tmp_path):
 RECOGNIZE = textwrap.dedent(
     """
     import numpy as np, mocaptensor as mct
+    from mocaptensor.limits import SizeLimitError
     rng = np.random.default_rng(0)
     d = rng.standard_normal((10, 3, 4000))
     try:
         s = mct.recognition_scores(d, d[:, 1] + 0.01 * rng.standard_normal((10, 4000)))
         print("ok", [int(np.argmin(x)) for x in s])
-    except (mct.Error, MemoryError) as e:
+    except (mct.Error, MemoryError, SizeLimitError) as e:  # refused before or while allocating
         print("nomem", type(e).__name__, e)
     """
 )
