@@ -193,6 +193,28 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
                      size_t *iwork);
 int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, double *v,
                   int transposed, double *work, size_t *iwork);
+/* idx sorted by key[idx], ascending (or descending), stable (an insertion sort: the inputs
+ * arrive nearly sorted) */
+void mct_sort_index(size_t *idx, const double *key, size_t n, int descending);
+/* The deflation of one problem (dlasd2), the one owner of its decisions for the C loop and
+ * the device (secular_cl.c): sorted by |d| (perm, dw = |d|, zw = z in that order), a tiny z_j
+ * leaves (d_j, e_j) a singular pair (defl[j] = 1), two d's closer than the tolerance are
+ * rotated so that one of them gets a zero z (rot: 4 per rotation, (p, q, c, s), *nrot of
+ * them). The tolerance is absolute, 8 eps max(|d|, |z|), or with relative 8 eps d_j (the
+ * downdate's inverted problem, whose d span many decades). Returns k, the values left: dl and
+ * their z in wv (which may be zw itself), |wv|^2 in *nw2. */
+typedef struct {
+    double *dw, *zw, *dl, *wv, *rot; /* n, n, k, k, 4 (n - 1) */
+    size_t *perm, *nd;               /* n, k */
+    unsigned char *defl;             /* n */
+} mct_deflation;
+size_t mct_secular_deflate(size_t n, const double *d, const double *z, int relative,
+                           const mct_deflation *f, size_t *nrot, double *nw2);
+/* rho z z^T = rs w w^T with |w| = 1: rs = rho |z|^2 of the deflated problem; relative, rho =
+ * inf (the downdate of a full-rank matrix, whose smallest value becomes 0) is capped where
+ * 1 / rs is below eps^2 / d_max^2 (d_max = dl[k - 1]), under which it cannot change a finite
+ * root (the secular terms sum to at least 1 / d_max^2 there). */
+double mct_secular_weight(double rho, double nw2, int relative, size_t k, const double *dl);
 
 /* ---- parallel.c: a blocking parallel loop ---------------------------------------------------- */
 

@@ -30,8 +30,7 @@
 extern void dlasd4_(const int *n, const int *i, const double *d, const double *z, double *delta,
                     const double *rho, double *sigma, double *work, int *info);
 
-/* ascending insertion sort of idx by key[idx] (inputs arrive nearly sorted) */
-static void sort_idx(size_t *idx, const double *key, size_t n, int descending) {
+void mct_sort_index(size_t *idx, const double *key, size_t n, int descending) {
     for (size_t a = 1; a < n; a++) {
         size_t v = idx[a], b = a;
         double kv = key[v];
@@ -125,31 +124,26 @@ static rank1_ws rank1_carve(size_t n, double *work, size_t *iwork) {
 #define MCT_INLINE static inline
 #endif
 
-/* Sort by |d| and deflate (dlasd2): a tiny z_j leaves (d_j, e_j) a singular pair; two d's
- * closer than the tolerance are rotated so that one of them gets a zero z. The tolerance is
- * absolute (a perturbation small against the matrix) or, relative, against each d_j (the
- * downdate's inverted problem, whose d span many decades). Returns k, the values left
- * (dl, wv, with |wv|^2 in *nw2), and the rotations' count in *nrot. */
-MCT_INLINE size_t deflate(size_t n, const double *d, const double *z, int relative, rank1_ws *w,
-                          size_t *nrot, double *nw2) {
-    double *dw = w->dw, *zw = w->zw;
-    for (size_t i = 0; i < n; i++) w->perm[i] = i;
-    sort_idx(w->perm, d, n, 0);
+size_t mct_secular_deflate(size_t n, const double *d, const double *z, int relative,
+                           const mct_deflation *f, size_t *nrot, double *nw2) {
+    double *dw = f->dw, *zw = f->zw;
+    for (size_t i = 0; i < n; i++) f->perm[i] = i;
+    mct_sort_index(f->perm, d, n, 0);
     double dmax = 0, zmax = 0;
     for (size_t j = 0; j < n; j++) {
-        dw[j] = fabs(d[w->perm[j]]);
-        zw[j] = z[w->perm[j]];
+        dw[j] = fabs(d[f->perm[j]]);
+        zw[j] = z[f->perm[j]];
         if (dw[j] > dmax) dmax = dw[j];
         if (fabs(zw[j]) > zmax) zmax = fabs(zw[j]);
     }
     const double tol = 8.0 * DBL_EPSILON * (dmax > zmax ? dmax : zmax);
 #define MCT_TOL(j) (relative ? 8.0 * DBL_EPSILON * dw[j] : tol)
-    memset(w->defl, 0, n);
+    memset(f->defl, 0, n);
     size_t k = 0, pj = n;
     *nrot = 0;
     for (size_t j = 0; j < n; j++) {
         if (fabs(zw[j]) <= MCT_TOL(j)) {
-            w->defl[j] = 1;
+            f->defl[j] = 1;
             continue;
         }
         if (pj == n) {
@@ -160,26 +154,41 @@ MCT_INLINE size_t deflate(size_t n, const double *d, const double *z, int relati
             double tau = hypot(zw[pj], zw[j]), c = zw[j] / tau, s = -zw[pj] / tau;
             zw[j] = tau;
             zw[pj] = 0.0;
-            double *rt = w->rot + 4 * (*nrot)++;
+            double *rt = f->rot + 4 * (*nrot)++;
             rt[0] = (double)pj;
             rt[1] = (double)j;
             rt[2] = c;
             rt[3] = s;
-            w->defl[pj] = 1;
+            f->defl[pj] = 1;
         } else {
-            w->nd[k++] = pj;
+            f->nd[k++] = pj;
         }
         pj = j;
     }
 #undef MCT_TOL
-    if (pj != n) w->nd[k++] = pj;
+    if (pj != n) f->nd[k++] = pj;
     *nw2 = 0;
-    for (size_t i = 0; i < k; i++) {
-        w->dl[i] = dw[w->nd[i]];
-        w->wv[i] = zw[w->nd[i]];
-        *nw2 += w->wv[i] * w->wv[i];
+    for (size_t i = 0; i < k; i++) { /* nd[i] >= i: wv may be zw's own storage */
+        f->dl[i] = dw[f->nd[i]];
+        f->wv[i] = zw[f->nd[i]];
+        *nw2 += f->wv[i] * f->wv[i];
     }
     return k;
+}
+
+double mct_secular_weight(double rho, double nw2, int relative, size_t k, const double *dl) {
+    double rs = rho * nw2;
+    if (relative && k >= 1) {
+        double dm = dl[k - 1], cap = dm * dm / (DBL_EPSILON * DBL_EPSILON);
+        if (!(rs <= cap) && cap > 0) rs = cap;
+    }
+    return rs;
+}
+
+static size_t deflate(size_t n, const double *d, const double *z, int relative, rank1_ws *w,
+                      size_t *nrot, double *nw2) {
+    mct_deflation f = {w->dw, w->zw, w->dl, w->wv, w->rot, w->perm, w->nd, w->defl};
+    return mct_secular_deflate(n, d, z, relative, &f, nrot, nw2);
 }
 
 /* The inverted downdate's largest root (relative mode), where dlasd4 can fail to converge
@@ -450,14 +459,7 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
     double nw2;
     size_t k = deflate(n, d, z, relative & 1, &w, &nrot, &nw2);
     memset(w.x, 0, n * n * sizeof(double));
-    /* rho z z^T = rs w w^T with |w| = 1; rho = inf (the downdate of a full-rank matrix, whose
-     * smallest value becomes 0) is capped where 1 / rs is below eps^2 / d_max^2, under which it
-     * cannot change a finite root (the secular terms sum to at least 1 / d_max^2 there) */
-    double rs = rho * nw2;
-    if ((relative & 1) && k >= 1) {
-        double dm = w.dl[k - 1], cap = dm * dm / (DBL_EPSILON * DBL_EPSILON);
-        if (!(rs <= cap) && cap > 0) rs = cap;
-    }
+    double rs = mct_secular_weight(rho, nw2, relative & 1, k, w.dl);
     if (k == 1) {
         w.lam[0] = sqrt(w.dl[0] * w.dl[0] + rs);
         w.x[0 * n + w.nd[0]] = 1.0;
@@ -471,7 +473,7 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
     }
     undeflate(n, k, nrot, &w);
     for (size_t c = 0; c < n; c++) w.order[c] = c;
-    sort_idx(w.order, w.lam, n, 1);
+    mct_sort_index(w.order, w.lam, n, 1);
     write_vectors(n, &w, sigma, v, transposed, u);
     if (scale != 1.0)
         for (size_t c = 0; c < n; c++) sigma[c] /= scale;

@@ -40,19 +40,6 @@ struct mct_secular_batch {
     atomic_size_t fallbacks;
 };
 
-/* ascending (or descending) stable insertion sort of idx by key[idx], as secular.c's */
-static void sort_idx(size_t *idx, const double *key, size_t n, int descending) {
-    for (size_t a = 1; a < n; a++) {
-        size_t v = idx[a], b = a;
-        double kv = key[v];
-        while (b > 0 && (descending ? key[idx[b - 1]] < kv : key[idx[b - 1]] > kv)) {
-            idx[b] = idx[b - 1];
-            b--;
-        }
-        idx[b] = v;
-    }
-}
-
 /* Problem p: secular.c's deflate, normalization and cap, into the batch's arrays. */
 static void prepare_one(mct_secular_batch *b, size_t p) {
     size_t n = b->n, ld = b->ld, *perm = b->perm + p * n, *nd = b->nd + p * n;
@@ -61,71 +48,28 @@ static void prepare_one(mct_secular_batch *b, size_t p) {
            *rot = b->rot + p * 4 * n;
     unsigned char *defl = b->defl + p * n;
     int relative = b->relative;
-    for (size_t i = 0; i < n; i++) perm[i] = i;
-    sort_idx(perm, d, n, 0);
-    double dmax = 0, zmax = 0;
+    double mx = 0;
     for (size_t j = 0; j < n; j++) {
-        dw[j] = fabs(d[perm[j]]);
-        zw[j] = z[perm[j]];
-        if (dw[j] > dmax) dmax = dw[j];
-        if (fabs(zw[j]) > zmax) zmax = fabs(zw[j]);
+        if (fabs(d[j]) > mx) mx = fabs(d[j]);
+        if (fabs(z[j]) > mx) mx = fabs(z[j]);
     }
     /* scaled by the power of two 2^-e that brings max(d_max, z_max) into [1/2, 1), as LAPACK's
      * dlasd3 scales before dlasd4: exact, so the deflation and the roots are those of the
      * unscaled problem, and d^2 and rs neither overflow nor underflow (the copies d, z are
-     * scaled too, for the fallback) */
+     * scaled in place, for the fallback too) */
     int e = 0;
-    double mx = dmax > zmax ? dmax : zmax;
     if (mx > 0 && isfinite(mx)) frexp(mx, &e);
     b->sc[p] = ldexp(1.0, e);
     for (size_t j = 0; j < n; j++) {
-        dw[j] = ldexp(dw[j], -e);
-        zw[j] = ldexp(zw[j], -e);
         d[j] = ldexp(d[j], -e);
         z[j] = ldexp(z[j], -e);
     }
-    dmax = ldexp(dmax, -e);
-    zmax = ldexp(zmax, -e);
-    const double tol = 8.0 * DBL_EPSILON * (dmax > zmax ? dmax : zmax);
-    memset(defl, 0, n);
-    size_t k = 0, pj = n, nrot = 0;
-    for (size_t j = 0; j < n; j++) {
-        double tj = relative ? 8.0 * DBL_EPSILON * dw[j] : tol;
-        if (fabs(zw[j]) <= tj) {
-            defl[j] = 1;
-            continue;
-        }
-        if (pj == n) {
-            pj = j;
-            continue;
-        }
-        if (dw[j] - dw[pj] <= tj) {
-            double tau = hypot(zw[pj], zw[j]), c = zw[j] / tau, s = -zw[pj] / tau;
-            zw[j] = tau;
-            zw[pj] = 0.0;
-            double *rt = rot + 4 * nrot++;
-            rt[0] = (double)pj;
-            rt[1] = (double)j;
-            rt[2] = c;
-            rt[3] = s;
-            defl[pj] = 1;
-        } else {
-            nd[k++] = pj;
-        }
-        pj = j;
-    }
-    if (pj != n) nd[k++] = pj;
-    double nw2 = 0;
-    for (size_t i = 0; i < k; i++) { /* nd[i] >= i: zw compacts into wv (its storage) in place */
-        dl[i] = dw[nd[i]];
-        zw[i] = zw[nd[i]];
-        nw2 += zw[i] * zw[i];
-    }
-    double rs = b->rho[p] * nw2;
-    if (relative && k >= 1) {
-        double dm = dl[k - 1], cap = dm * dm / (DBL_EPSILON * DBL_EPSILON);
-        if (!(rs <= cap) && cap > 0) rs = cap;
-    }
+    /* secular.c's deflation and weight (one owner of their tolerances), on the scaled copies */
+    mct_deflation f = {dw, zw, dl, zw, rot, perm, nd, defl}; /* wv compacts into zw in place */
+    size_t nrot, k;
+    double nw2;
+    k = mct_secular_deflate(n, d, z, relative, &f, &nrot, &nw2);
+    double rs = mct_secular_weight(b->rho[p], nw2, relative, k, dl);
     double nw = sqrt(nw2);
     for (size_t i = 0; i < k; i++) {
         if (k >= 2) zw[i] /= nw;
@@ -183,7 +127,7 @@ static int finish_one(mct_secular_batch *b, size_t p, double *sigma, double *v, 
         }
     }
     for (size_t c = 0; c < n; c++) order[c] = c;
-    sort_idx(order, lamw, n, 1);
+    mct_sort_index(order, lamw, n, 1);
     for (size_t c = 0; c < n; c++) sg[c] = lamw[order[c]] * b->sc[p];
     for (size_t c = 0; v && c < n; c++)
         for (size_t j = 0; j < n; j++) vp[c * n + perm[j]] = x[order[c] * n + j];
