@@ -210,6 +210,11 @@ typedef struct {
 } mct_deflation;
 size_t mct_secular_deflate(size_t n, const double *d, const double *z, int relative,
                            const mct_deflation *f, size_t *nrot, double *nw2);
+/* After the k computed pairs: the deflated ones (lam[c] = dw[j] for each defl[j], row c of x =
+ * e_j, last[c] = 0) for c = k .. n - 1, then the deflation's rotations undone on the rows of x (n x
+ * n, the vectors as rows in the order of perm), last first; x or last may be NULL (values only). */
+void mct_secular_undeflate(size_t n, size_t k, const unsigned char *defl, const double *dw,
+                           const double *rot, size_t nrot, double *lam, double *x, double *last);
 /* rho z z^T = rs w w^T with |w| = 1: rs = rho |z|^2 of the deflated problem; relative, rho =
  * inf (the downdate of a full-rank matrix, whose smallest value becomes 0) is capped where
  * 1 / rs is below eps^2 / d_max^2 (d_max = dl[k - 1]), under which it cannot change a finite

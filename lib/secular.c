@@ -391,19 +391,17 @@ MCT_INLINE void secular_vectors(size_t n, size_t k, rank1_ws *w) {
     }
 }
 
-/* The deflated pairs (d_j, e_j) after the k computed ones, then the deflation rotations
- * undone on the rows of x, last first. */
-MCT_INLINE void undeflate(size_t n, size_t k, size_t nrot, rank1_ws *w) {
-    double *x = w->x;
+void mct_secular_undeflate(size_t n, size_t k, const unsigned char *defl, const double *dw,
+                           const double *rot, size_t nrot, double *lam, double *x, double *last) {
     for (size_t j = 0, c = k; j < n; j++)
-        if (w->defl[j]) {
-            w->lam[c] = w->dw[j];
-            x[c * n + j] = 1.0;
-            w->last[c] = 0.0;
+        if (defl[j]) {
+            lam[c] = dw[j];
+            if (x) x[c * n + j] = 1.0;
+            if (last) last[c] = 0.0;
             c++;
         }
-    for (size_t e = nrot; e-- > 0;) {
-        const double *rt = w->rot + 4 * e;
+    for (size_t e = nrot; x && e-- > 0;) { /* the rotations undone, last first */
+        const double *rt = rot + 4 * e;
         size_t p = (size_t)rt[0], qq = (size_t)rt[1];
         double c = rt[2], s = rt[3];
         for (size_t col = 0; col < n; col++) {
@@ -412,6 +410,10 @@ MCT_INLINE void undeflate(size_t n, size_t k, size_t nrot, rank1_ws *w) {
             x[col * n + qq] = s * xa + c * ya;
         }
     }
+}
+
+static void undeflate(size_t n, size_t k, size_t nrot, rank1_ws *w) {
+    mct_secular_undeflate(n, k, w->defl, w->dw, w->rot, nrot, w->lam, w->x, w->last);
 }
 
 /* sigma descending and v (rows when transposed, else columns) in the input's order; u, when

@@ -110,22 +110,8 @@ static int finish_one(mct_secular_batch *b, size_t p, double *sigma, double *v, 
         for (size_t j = 0; j < k; j++)
             for (size_t i = 0; i < k; i++) x[j * n + nd[i]] = b->vx[(p * n + j) * b->ldv + i];
     if (v && k == 1) x[nd[0]] = 1.0;
-    for (size_t j = 0, c = k; j < n; j++)
-        if (defl[j]) {
-            lamw[c] = dw[j];
-            if (v) x[c * n + j] = 1.0;
-            c++;
-        }
-    for (size_t e = b->nrot[p]; v && e-- > 0;) { /* the rotations undone, last first */
-        const double *rt = b->rot + p * 4 * n + 4 * e;
-        size_t pp = (size_t)rt[0], qq = (size_t)rt[1];
-        double c = rt[2], s = rt[3];
-        for (size_t col = 0; col < n; col++) {
-            double xa = x[col * n + pp], ya = x[col * n + qq];
-            x[col * n + pp] = c * xa - s * ya;
-            x[col * n + qq] = s * xa + c * ya;
-        }
-    }
+    /* the deflated pairs and the rotations undone: secular.c's, as its deflation */
+    mct_secular_undeflate(n, k, defl, dw, b->rot + p * 4 * n, b->nrot[p], lamw, v ? x : NULL, NULL);
     for (size_t c = 0; c < n; c++) order[c] = c;
     mct_sort_index(order, lamw, n, 1);
     for (size_t c = 0; c < n; c++) sg[c] = lamw[order[c]] * b->sc[p];
