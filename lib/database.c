@@ -3,10 +3,34 @@
  * HOSVD, and a query's residual off the span of its T-mode basis. */
 #include "internal.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* max |x| over n entries into *amax, and the index of the first entry that is not finite
+ * (n: none), in one pass: blocks of 4096 without a branch per entry; a block with a NaN or an
+ * infinity is searched again for its first one. */
+static size_t max_finite(const double *x, size_t n, double *amax) {
+    double big = 0;
+    for (size_t e0 = 0; e0 < n; e0 += 4096) {
+        size_t e1 = n - e0 < 4096 ? n : e0 + 4096;
+        double m = 0;
+        int bad = 0;
+        for (size_t e = e0; e < e1; e++) {
+            double v = fabs(x[e]);
+            bad |= !(v <= DBL_MAX);
+            m = v > m ? v : m;
+        }
+        if (bad)
+            for (size_t e = e0; e < e1; e++)
+                if (!isfinite(x[e])) return e;
+        big = m > big ? m : big;
+    }
+    *amax = big;
+    return n;
+}
 
 mct_status mct_check_create(mct_context *ctx, int has_out, const double *d, size_t m, size_t n,
                             size_t t, size_t *total, const char *fn) {
@@ -21,12 +45,10 @@ mct_status mct_check_create(mct_context *ctx, int has_out, const double *d, size
 mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
                               double *max_abs, const char *fn) {
     double dmax = 0;
-    for (size_t e = 0; e < m * n * t; e++) {
-        if (!isfinite(d[e]))
-            return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: D[%zu, %zu, %zu] is not finite", fn,
-                            e / (n * t), (e / t) % n, e % t);
-        if (fabs(d[e]) > dmax) dmax = fabs(d[e]);
-    }
+    size_t bad = max_finite(d, m * n * t, &dmax);
+    if (bad < m * n * t)
+        return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: D[%zu, %zu, %zu] is not finite", fn,
+                        bad / (n * t), (bad / t) % n, bad % t);
     if (dmax == 0)
         return mct_fail(ctx, MCT_ERR_INVALID_ARG,
                         "%s: D (%zu x %zu x %zu) is all zeros: its core is empty", fn, m, n, t);
@@ -42,37 +64,37 @@ mct_status mct_check_queries(mct_context *ctx, const double *queries, size_t q, 
     if (mct_mul_overflows(q, t, &n) || n > SIZE_MAX / sizeof(double))
         return mct_fail(ctx, MCT_ERR_OVERFLOW, "%s: queries (%zu x %zu) overflow", fn, q, t);
     double big = 0; /* one pass: finite, and the largest magnitude */
-    for (size_t e = 0; e < n; e++) {
-        if (!isfinite(queries[e]))
-            return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: queries[%zu, %zu] is not finite", fn,
-                            e / t, e % t);
-        if (fabs(queries[e]) > big) big = fabs(queries[e]);
-    }
+    size_t bad = max_finite(queries, n, &big);
+    if (bad < n)
+        return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: queries[%zu, %zu] is not finite", fn,
+                        bad / t, bad % t);
     if (max_abs) *max_abs = big;
     return MCT_OK;
 }
 
 mct_status mct_tucker3_compute(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
-                               const size_t *rank, double tol, const char *fn, mct_tucker3 *out) {
+                               double dmax, const size_t *rank, double tol, mct_tucker3 *out) {
     mct_status st = MCT_OK;
     mct_hosvd *h = NULL;
     const size_t shape[3] = {m, n, t};
-    mct_tucker3 f = {{0, 0, 0}, NULL, NULL, NULL, NULL};
+    mct_tucker3 f = {{0, 0, 0}, NULL, NULL, NULL, NULL, NULL};
     mct_hosvd_options ho = mct_hosvd_options_default();
     ho.method = MCT_FACTOR_AUTO; /* the SVD route wherever a Gram cannot be trusted (hosvd.c) */
     ho.rank = rank;
     ho.tol = tol;
-    MCT_TRY(mct_hosvd_compute(ctx, d, shape, 3, &ho, &h));
+    MCT_TRY(mct_hosvd_compute_checked(ctx, d, shape, 3, &ho, dmax, &h));
     mct_hosvd_ranks(h, f.r);
-    f.u1 = malloc(m * f.r[0] * sizeof(double));
-    f.u2 = malloc(n * f.r[1] * sizeof(double));
-    f.u3 = malloc(t * f.r[2] * sizeof(double));
-    f.z = malloc(f.r[0] * f.r[1] * f.r[2] * sizeof(double));
-    MCT_CHECK(!f.u1 || !f.u2 || !f.u3 || !f.z, MCT_ERR_NOMEM, "%s: malloc failed", fn);
-    MCT_TRY(mct_hosvd_factor(h, 0, f.u1));
-    MCT_TRY(mct_hosvd_factor(h, 1, f.u2));
-    MCT_TRY(mct_hosvd_factor(h, 2, f.u3));
-    MCT_TRY(mct_hosvd_core(h, f.z));
+    /* the factors, not copies: no fresh pages for U3, T x r3 (the size of D when r3 = M N) */
+    double *factor[3], *coords;
+    size_t cmode;
+    mct_hosvd_release(h, factor, &f.z, &coords, &cmode);
+    f.u1 = factor[0];
+    f.u2 = factor[1];
+    f.u3 = factor[2];
+    if (cmode == 2) /* D x3 U3^T, M x N x r3: C0 */
+        f.c0 = coords;
+    else
+        free(coords);
     *out = f;
     memset(&f, 0, sizeof f);
 cleanup:
@@ -86,7 +108,8 @@ void mct_tucker3_free(mct_tucker3 *f) {
     free(f->u2);
     free(f->u3);
     free(f->z);
-    f->u1 = f->u2 = f->u3 = f->z = NULL;
+    free(f->c0);
+    f->u1 = f->u2 = f->u3 = f->z = f->c0 = NULL;
 }
 
 double mct_residual_sq(const double *u3, size_t t, size_t r3, const double *d, double *c,

@@ -39,6 +39,7 @@ void mct_hosvd_destroy(mct_hosvd *h) {
         free(h->sv[n]);
     }
     free(h->core);
+    free(h->coords);
     free(h);
 }
 
@@ -178,25 +179,38 @@ mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *sh
     if (!ctx) return MCT_ERR_INVALID_ARG;
     mct_clear_error(ctx);
     mct_status st = MCT_OK;
-    mct_hosvd *h = NULL;
-    double *scaled = NULL, amax = 0;
+    double amax = 0;
     size_t n;
-    int e2 = 0;
-    mct_hosvd_options o = opts ? *opts : mct_hosvd_options_default();
     MCT_CHECK(!out, MCT_ERR_INVALID_ARG, "mct_hosvd_compute: out is NULL");
     *out = NULL;
     MCT_CHECK(!x, MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x is NULL");
     MCT_TRY(mct_check_shape(ctx, shape, order, &n, "mct_hosvd_compute"));
-    MCT_CHECK(o.method < MCT_FACTOR_AUTO || o.method > MCT_FACTOR_SVD, MCT_ERR_INVALID_ARG,
-              "mct_hosvd_compute: unknown factor method %d", (int)o.method);
-    MCT_CHECK(!(o.tol >= 0 && o.tol < 1), MCT_ERR_INVALID_ARG,
-              "mct_hosvd_compute: tol %g is not in [0, 1)", o.tol);
     for (size_t e = 0; e < n; e++) {
         double v = fabs(x[e]);
         MCT_CHECK(!(v <= DBL_MAX), MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x[%zu] is not finite",
                   e);
         if (v > amax) amax = v;
     }
+    return mct_hosvd_compute_checked(ctx, x, shape, order, opts, amax, out);
+cleanup:
+    return st;
+}
+
+mct_status mct_hosvd_compute_checked(mct_context *ctx, const double *x, const size_t *shape,
+                                     size_t order, const mct_hosvd_options *opts, double amax,
+                                     mct_hosvd **out) {
+    mct_status st = MCT_OK;
+    mct_hosvd *h = NULL;
+    double *scaled = NULL;
+    size_t n;
+    int e2 = 0;
+    mct_hosvd_options o = opts ? *opts : mct_hosvd_options_default();
+    *out = NULL;
+    MCT_TRY(mct_check_shape(ctx, shape, order, &n, "mct_hosvd_compute"));
+    MCT_CHECK(o.method < MCT_FACTOR_AUTO || o.method > MCT_FACTOR_SVD, MCT_ERR_INVALID_ARG,
+              "mct_hosvd_compute: unknown factor method %d", (int)o.method);
+    MCT_CHECK(!(o.tol >= 0 && o.tol < 1), MCT_ERR_INVALID_ARG,
+              "mct_hosvd_compute: tol %g is not in [0, 1)", o.tol);
     if (amax > 0) frexp(amax, &e2);
     if (e2 < -MCT_SCALE_FREE || e2 > MCT_SCALE_FREE) {
         scaled = malloc(n * sizeof(double));
@@ -234,6 +248,13 @@ mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *sh
         h->core[c] = ldexp(h->core[c], e2);
         finite &= isfinite(h->core[c]);
     }
+    if (h->coords && e2 != 0) {
+        size_t ccount = n / h->shape[h->coords_mode] * h->rank[h->coords_mode];
+        for (size_t c = 0; c < ccount; c++) {
+            h->coords[c] = ldexp(h->coords[c], e2);
+            finite &= isfinite(h->coords[c]);
+        }
+    }
     MCT_CHECK(!finite, MCT_ERR_OVERFLOW,
               "mct_hosvd_compute: the singular values or the core overflow (max |x| = %g)", amax);
     *out = h;
@@ -242,6 +263,18 @@ cleanup:
     free(scaled);
     mct_hosvd_destroy(h);
     return st;
+}
+
+void mct_hosvd_release(mct_hosvd *h, double **factor, double **core, double **coords,
+                       size_t *coords_mode) {
+    for (size_t m = 0; m < h->order; m++) {
+        factor[m] = h->factor[m];
+        h->factor[m] = NULL;
+    }
+    *core = h->core;
+    *coords = h->coords;
+    *coords_mode = h->coords ? h->coords_mode : h->order;
+    h->core = h->coords = NULL;
 }
 
 size_t mct_hosvd_order(const mct_hosvd *h) { return h ? h->order : 0; }

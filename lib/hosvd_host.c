@@ -14,7 +14,10 @@
  * values. That costs two to three times the Gram itself, and buys little where the values
  * are close together: the Gram's errors are (sigma_1 / sigma_k) times the SVD's, so AUTO
  * refines only where sigma_1 / sigma_r > REFINE_SPREAD (a random 100 x 20 x 18000 tensor
- * has at most 2.1, a motion database 10 to 1000). The core is a chain of dgemm mode
+ * has at most 2.1, a motion database 10 to 1000). A tall mode goes first: where its factor
+ * keeps all of the tensor (compressible), the other modes and the core come from the
+ * compressed tensor X x_t U_t^T (a database's M x N x r3 coordinates, which the recognizer
+ * keeps as C0) instead of further passes over X. The core is a chain of dgemm mode
  * products. Where a Gram cannot be trusted
  * (gram_trusted, or a rotation angle above REFINE_MAX_ANGLE: nearly equal values, where the
  * first order fails) that mode takes LAPACK's SVD of its unfolding. method GRAM skips the
@@ -29,12 +32,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-
-#define GRAM_SPREAD 1e4       /* sigma_1 / sigma_r beyond which AUTO takes the SVD */
-#define REFINE_MAX_ANGLE 1e-7 /* the first order's error is the angle squared */
-#define REFINE_SPREAD 3.0     /* AUTO refines a Gram whose sigma_1 / sigma_r exceeds this */
+#define GRAM_SPREAD 1e4          /* sigma_1 / sigma_r beyond which AUTO takes the SVD */
+#define REFINE_MAX_ANGLE 1e-7    /* the first order's error is the angle squared */
+#define REFINE_SPREAD 3.0        /* AUTO refines a Gram whose sigma_1 / sigma_r exceeds this */
 #define SHORTCUT_MAX_ERROR 1e-12 /* a tall mode's U^T X from its eigenpairs up to this */
-#define REFINE_BLOCK 512      /* columns of W formed at a time (stays in cache) */
+#define REFINE_BLOCK 512         /* columns of W formed at a time (stays in cache) */
 
 int mct_hosvd_use_host(const mct_context *ctx) {
     const char *env = getenv("MCT_HOSVD_ROUTE"); /* "host" or "device": tests, benchmarks */
@@ -93,16 +95,33 @@ static int first_order(const double *K, size_t n, size_t r, double *a) {
 }
 
 /* Flip columns of u (m x k) so that each one's entry of largest magnitude is positive (first
- * on ties, as mct_sign_largest_positive); sign[c] = the factor applied to column c; best
+ * on ties, as mct_sign_largest_positive); sign[c] = the factor applied to column c; val
  * holds k entries of scratch. */
-static void sign_columns(double *u, size_t m, size_t k, double *sign, size_t *best) {
-    for (size_t c = 0; c < k; c++) best[c] = 0; /* one pass, row by row */
+MCT_NO_TRAPPING_MATH
+static void sign_columns(double *restrict u, size_t m, size_t k, double *restrict sign,
+                         double *restrict val) {
+    /* one pass, row by row: each column's largest magnitude so far in sign[] and its entry
+     * in val[] (no index, a blend for the entry, compares free to be selects: in this form
+     * GCC vectorizes the loop) */
+    for (size_t c = 0; c < k; c++) {
+        sign[c] = fabs(u[c]);
+        val[c] = u[c];
+    }
     for (size_t r = 1; r < m; r++)
-        for (size_t c = 0; c < k; c++)
-            if (fabs(u[r * k + c]) > fabs(u[best[c] * k + c])) best[c] = r;
-    for (size_t c = 0; c < k; c++) sign[c] = u[best[c] * k + c] < 0 ? -1.0 : 1.0;
-    for (size_t r = 0; r < m; r++)
-        for (size_t c = 0; c < k; c++) u[r * k + c] *= sign[c];
+        for (size_t c = 0; c < k; c++) {
+            double x = u[r * k + c], v = x < 0 ? -x : x, s = sign[c];
+            double mk = v > s ? 1.0 : 0.0; /* a blend, exact: u is finite */
+            val[c] = mk * x + (1.0 - mk) * val[c];
+            sign[c] = v > s ? v : s;
+        }
+    int flip = 0;
+    for (size_t c = 0; c < k; c++) {
+        sign[c] = val[c] < 0 ? -1.0 : 1.0;
+        flip |= sign[c] < 0;
+    }
+    if (flip) /* a pass over u only where some column changes */
+        for (size_t r = 0; r < m; r++)
+            for (size_t c = 0; c < k; c++) u[r * k + c] *= sign[c];
 }
 
 /* One mode of the host route: x viewed as (a, i, b), j = a b; the factor u (i x r); for a
@@ -128,12 +147,12 @@ static void host_mode_product(const double *x, size_t a, size_t i, size_t b, con
 /* G (I x I) = X_(n) X_(n)^T of x viewed as (A, I, B); tmp (A I B doubles) for short rows. */
 static void gram_wide(const double *x, size_t a, size_t i, size_t b, double *g, double *tmp) {
     if (b == 1) { /* X_(n) = M^T, M = A x I */
-        cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)i, (int)a, 1.0, x, (int)i, 0.0,
-                    g, (int)i);
+        cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)i, (int)a, 1.0, x, (int)i, 0.0, g,
+                    (int)i);
     } else if (a == 1 || b >= 64) { /* the A slabs (I x B, contiguous), summed */
         for (size_t p = 0; p < a; p++)
-            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasNoTrans, (int)i, (int)b, 1.0,
-                        x + p * i * b, (int)b, p ? 1.0 : 0.0, g, (int)i);
+            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasNoTrans, (int)i, (int)b, 1.0, x + p * i * b,
+                        (int)b, p ? 1.0 : 0.0, g, (int)i);
     } else { /* short rows: unfold first, then one product */
         host_unfold(x, a, i, b, tmp);
         cblas_dsyrk(CblasRowMajor, CblasUpper, CblasNoTrans, (int)i, (int)(a * b), 1.0, tmp,
@@ -144,8 +163,8 @@ static void gram_wide(const double *x, size_t a, size_t i, size_t b, double *g, 
 
 /* K (I x I) = W W^T with W = U^T X_(n) (U = u, I x I), x viewed as (A, I, B), W formed cb
  * columns at a time in y (I x cb): one pass over x, W never whole. */
-static void refined_gram(const double *x, size_t a, size_t i, size_t b, const double *u,
-                         double *y, size_t cb, double *k) {
+static void refined_gram(const double *x, size_t a, size_t i, size_t b, const double *u, double *y,
+                         size_t cb, double *k) {
     int first = 1;
     if (b == 1) { /* X_(n) = M^T (M = A x I): W^T = M U, rows of M in blocks */
         for (size_t p0 = 0; p0 < a; p0 += cb) {
@@ -160,10 +179,10 @@ static void refined_gram(const double *x, size_t a, size_t i, size_t b, const do
         for (size_t p = 0; p < a; p++)
             for (size_t c0 = 0; c0 < b; c0 += cb) {
                 size_t n = b - c0 < cb ? b - c0 : cb;
-                cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)i, (int)n, (int)i, 1.0,
-                            u, (int)i, x + p * i * b + c0, (int)b, 0.0, y, (int)n);
-                cblas_dsyrk(CblasRowMajor, CblasUpper, CblasNoTrans, (int)i, (int)n, 1.0, y,
-                            (int)n, first ? 0.0 : 1.0, k, (int)i);
+                cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)i, (int)n, (int)i, 1.0, u,
+                            (int)i, x + p * i * b + c0, (int)b, 0.0, y, (int)n);
+                cblas_dsyrk(CblasRowMajor, CblasUpper, CblasNoTrans, (int)i, (int)n, 1.0, y, (int)n,
+                            first ? 0.0 : 1.0, k, (int)i);
                 first = 0;
             }
     }
@@ -219,6 +238,87 @@ cleanup:
     return st;
 }
 
+/* The tall mode's passes over X_(n) = op(M) (I x J), a block of TALL_BLOCK rows at a time,
+ * in TALL_STRIPES fixed stripes of rows that run in parallel (mct_parallel: OpenBLAS at one
+ * thread inside), each stripe's sum kept apart and the stripes added in their order: the same
+ * bits whatever the thread count. Taken where the stripes' partial sums are small (J up to
+ * TALL_STRIPED_MAX: a database's T mode, J = M N); larger J are few passes of large dgemms,
+ * which OpenBLAS threads itself.
+ *   pass 0: H = X_(n)^T X_(n) (J x J, upper triangle);
+ *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B never whole;
+ *   pass 2: U = X_(n) V into u (I x r) and, with yn set, yn = U^T X_(n) (r x J). */
+#define TALL_BLOCK 512
+#define TALL_STRIPES 8
+#define TALL_STRIPED_MAX 256
+typedef struct {
+    mct_loop loop;
+    const double *m, *v;
+    size_t ldm, ldv, i, j, r;
+    int trans, pass, yn;
+    double *u, *part; /* part: TALL_STRIPES sums of psize doubles */
+    size_t psize;
+} tall_job;
+
+static void tall_worker(void *arg, unsigned tid) {
+    (void)tid;
+    tall_job *t = arg;
+    size_t r = t->r, j = t->j;
+    CBLAS_TRANSPOSE opx = t->trans ? CblasTrans : CblasNoTrans;
+    double *blk = t->pass == 1 ? malloc(TALL_BLOCK * r * sizeof(double)) : NULL;
+    if (t->pass == 1 && !blk) {
+        atomic_store(&t->loop.failed, 1);
+        return;
+    }
+    for (;;) {
+        size_t sidx = atomic_fetch_add(&t->loop.next, 1);
+        if (sidx >= TALL_STRIPES) break;
+        size_t s0 = t->i * sidx / TALL_STRIPES, s1 = t->i * (sidx + 1) / TALL_STRIPES;
+        double *sum = t->part + sidx * t->psize;
+        if (s0 == s1) memset(sum, 0, t->psize * sizeof(double));
+        for (size_t r0 = s0; r0 < s1; r0 += TALL_BLOCK) {
+            size_t nr = s1 - r0 < TALL_BLOCK ? s1 - r0 : TALL_BLOCK;
+            const double *xr = t->trans ? t->m + r0 : t->m + r0 * t->ldm;
+            double beta = r0 > s0 ? 1.0 : 0.0;
+            if (t->pass == 0) {
+                cblas_dsyrk(CblasRowMajor, CblasUpper, t->trans ? CblasNoTrans : CblasTrans, (int)j,
+                            (int)nr, 1.0, xr, (int)t->ldm, beta, sum, (int)j);
+            } else if (t->pass == 1) {
+                cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
+                            (int)t->ldm, t->v, (int)t->ldv, 0.0, blk, (int)r);
+                cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, blk,
+                            (int)r, beta, sum, (int)r);
+            } else {
+                double *ub = t->u + r0 * r;
+                cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
+                            (int)t->ldm, t->v, (int)t->ldv, 0.0, ub, (int)r);
+                if (t->yn)
+                    cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0, ub,
+                                (int)r, xr, (int)t->ldm, beta, sum, (int)j);
+            }
+        }
+    }
+    free(blk);
+}
+
+/* One striped pass (see tall_job) with the stripes' sums added into out (psize doubles);
+ * -1 when a malloc failed. */
+static int tall_pass(tall_job *t, double *out) {
+    t->part = t->psize ? malloc(TALL_STRIPES * t->psize * sizeof(double)) : NULL;
+    if (t->psize && !t->part) return -1;
+    atomic_store(&t->loop.next, 0);
+    atomic_store(&t->loop.failed, 0);
+    mct_parallel(mct_num_threads(TALL_STRIPES), tall_worker, t);
+    int failed = atomic_load(&t->loop.failed);
+    if (!failed && out) {
+        memcpy(out, t->part, t->psize * sizeof(double));
+        for (size_t sidx = 1; sidx < TALL_STRIPES; sidx++)
+            for (size_t e = 0; e < t->psize; e++) out[e] += t->part[sidx * t->psize + e];
+    }
+    free(t->part);
+    t->part = NULL;
+    return failed ? -1 : 0;
+}
+
 /* A tall mode (I > J) from H = X_(n)^T X_(n) into md (u, r, yn) and sv; refined unless force
  * (then one Cholesky-QR step makes U orthonormal). *ok = 0 when it cannot be trusted.
  * tmp: A I B doubles. */
@@ -241,8 +341,14 @@ static mct_status factor_tall(mct_context *ctx, const double *x, host_mode *md, 
         for (size_t p = 0; p < a; p++) mct_transpose(x + p * i * b, i, b, tmp + p * b * i);
         m = tmp;
     }
-    cblas_dsyrk(CblasRowMajor, CblasUpper, trans ? CblasNoTrans : CblasTrans, (int)j, (int)i, 1.0,
-                m, (int)ldm, 0.0, h, (int)j);
+    int striped = j <= TALL_STRIPED_MAX;
+    tall_job tj = {{0, 0}, m, NULL, ldm, 0, i, j, 0, trans, 0, 0, NULL, NULL, j * j};
+    if (striped) {
+        MCT_CHECK(tall_pass(&tj, h), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+    } else {
+        cblas_dsyrk(CblasRowMajor, CblasUpper, trans ? CblasNoTrans : CblasTrans, (int)j, (int)i,
+                    1.0, m, (int)ldm, 0.0, h, (int)j);
+    }
     mirror_upper(h, j);
     MCT_TRY(mct_syev_desc(ctx, h, j, w));
     for (size_t c = 0; c < j; c++) sv[c] = w[c] > 0 ? sqrt(w[c]) : 0.0;
@@ -260,11 +366,14 @@ static mct_status factor_tall(mct_context *ctx, const double *x, host_mode *md, 
     rot = malloc(r * r * sizeof(double));
     MCT_CHECK(!u || !yn || !km || !rot, MCT_ERR_NOMEM,
               "mct_hosvd_compute: malloc(%zu x %zu) failed", i, r);
-    /* B = X_(n) V_r into u; K = B^T B */
-    cblas_dgemm(CblasRowMajor, trans ? CblasTrans : CblasNoTrans, CblasNoTrans, (int)i, (int)r,
-                (int)j, 1.0, m, (int)ldm, h, (int)j, 0.0, u, (int)r);
+    /* op(X_(n)) rows r0.. start at xrow(r0): columns of M (trans) or its rows */
+#define XROW(r0) (trans ? m + (r0) : m + (r0)*ldm)
+    CBLAS_TRANSPOSE opx = trans ? CblasTrans : CblasNoTrans;
     if (force || sv[0] <= REFINE_SPREAD * sv[r - 1]) {
-        /* U = B L^-1/2, then U^T U = R^T R, U <- U R^-1, yn = R^-T L^1/2 V_r^T */
+        /* B = X_(n) V_r into u; U = B L^-1/2, then U^T U = R^T R, U <- U R^-1,
+         * yn = R^-T L^1/2 V_r^T */
+        cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)i, (int)r, (int)j, 1.0, m, (int)ldm, h,
+                    (int)j, 0.0, u, (int)r);
         for (size_t row = 0; row < i; row++)
             for (size_t c = 0; c < r; c++) u[row * r + c] /= sv[c];
         /* U's columns are orthogonal to about eps (sigma_1 / sigma_r)^2 sqrt(J): the
@@ -272,10 +381,10 @@ static mct_status factor_tall(mct_context *ctx, const double *x, host_mode *md, 
         double spread = sv[0] / sv[r - 1];
         int step = spread * spread * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
         if (step) {
-            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)i, 1.0, u, (int)r,
-                        0.0, km, (int)r);
-            if (!(*ok = LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'U', (lapack_int)r, km, (lapack_int)r) ==
-                        0))
+            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)i, 1.0, u, (int)r, 0.0,
+                        km, (int)r);
+            if (!(*ok =
+                      LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'U', (lapack_int)r, km, (lapack_int)r) == 0))
                 goto cleanup;
             for (size_t q = 1; q < r; q++)
                 for (size_t c = 0; c < q; c++) km[q * r + c] = 0.0;
@@ -288,32 +397,65 @@ static mct_status factor_tall(mct_context *ctx, const double *x, host_mode *md, 
         if (step)
             cblas_dtrsm(CblasRowMajor, CblasLeft, CblasUpper, CblasTrans, CblasNonUnit, (int)r,
                         (int)j, 1.0, km, (int)r, yn, (int)j);
-    } else { /* K = B^T B, U = B (I + A) S^-1 with S = diag(K)^1/2 */
-        cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)i, 1.0, u, (int)r, 0.0,
-                    km, (int)r);
+    } else {
+        /* K = B^T B with B = X_(n) V_r, U = B (I + A) S^-1 with S = diag(K)^1/2. Two passes
+         * over X_(n), a block of nb rows at a time (in cache), and B never whole: the first
+         * sums K over B's blocks, the second writes U = X_(n) (V_r (I + A) S^-1) and, where
+         * the eigenpairs' shortcut could show an error (yn_direct), sums yn = U^T X_(n). */
+        size_t nb = i < TALL_BLOCK ? i : TALL_BLOCK;
+        double *blk = malloc((nb * r + j * r) * sizeof(double)), *vm = blk + nb * r;
+        MCT_CHECK(!blk, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", nb, r);
+        tj.pass = 1;
+        tj.v = h;
+        tj.ldv = j;
+        tj.r = r;
+        tj.psize = r * r;
+        if (striped && tall_pass(&tj, km) != 0) {
+            free(blk);
+            MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+        }
+        for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
+            size_t nr = i - r0 < nb ? i - r0 : nb;
+            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
+                        (int)ldm, h, (int)j, 0.0, blk, (int)r);
+            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, blk, (int)r,
+                        r0 ? 1.0 : 0.0, km, (int)r);
+        }
         mirror_upper(km, r);
-        if (!(*ok = first_order(km, r, r, rot))) goto cleanup;
+        if (!(*ok = first_order(km, r, r, rot))) {
+            free(blk);
+            goto cleanup;
+        }
         for (size_t c = 0; c < r; c++) sv[c] = sqrt(km[c * r + c]);
         for (size_t c = r; c < j; c++) sv[c] = fmin(sv[c], sv[r - 1]);
         for (size_t q = 0; q < r; q++)
             for (size_t c = 0; c < r; c++) rot[q * r + c] /= sv[c];
-        size_t nb = i < REFINE_BLOCK ? i : REFINE_BLOCK; /* U = B M, a block of rows at a time */
-        double *bm = nb <= r ? km : malloc(nb * r * sizeof(double)); /* K is no longer needed */
-        MCT_CHECK(!bm, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", nb, r);
-        for (size_t r0 = 0; r0 < i; r0 += nb) {
-            size_t nr = i - r0 < nb ? i - r0 : nb;
-            memcpy(bm, u + r0 * r, nr * r * sizeof(double));
-            cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)nr, (int)r, (int)r, 1.0,
-                        bm, (int)r, rot, (int)r, 0.0, u + r0 * r, (int)r);
-        }
-        if (bm != km) free(bm);
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)j, (int)r, (int)r, 1.0, h,
+                    (int)j, rot, (int)r, 0.0, vm, (int)r);
         /* yn = U^T X_(n): S^-1 (I + A)^T L_r V_r^T from the eigenpairs, whose rows carry an
          * error of about eps sqrt(J) sigma_1 / sigma_k relative to the direct product's;
-         * by dgemm where that could show (above 1e-12) */
-        if (sv[0] / sv[r - 1] * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR) {
-            cblas_dgemm(CblasRowMajor, CblasTrans, trans ? CblasTrans : CblasNoTrans, (int)r,
-                        (int)j, (int)i, 1.0, u, (int)r, m, (int)ldm, 0.0, yn, (int)j);
-        } else {
+         * summed in the second pass where that could show (above 1e-12) */
+        int yn_direct = sv[0] / sv[r - 1] * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
+        tj.pass = 2;
+        tj.v = vm;
+        tj.ldv = r;
+        tj.u = u;
+        tj.yn = yn_direct;
+        tj.psize = yn_direct ? r * j : 0;
+        if (striped && tall_pass(&tj, yn_direct ? yn : NULL) != 0) {
+            free(blk);
+            MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+        }
+        for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
+            size_t nr = i - r0 < nb ? i - r0 : nb;
+            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
+                        (int)ldm, vm, (int)r, 0.0, u + r0 * r, (int)r);
+            if (yn_direct)
+                cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0,
+                            u + r0 * r, (int)r, XROW(r0), (int)ldm, r0 ? 1.0 : 0.0, yn, (int)j);
+        }
+        free(blk);
+        if (!yn_direct) {
             double *lv = malloc(r * j * sizeof(double));
             MCT_CHECK(!lv, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", r, j);
             for (size_t c = 0; c < r; c++)
@@ -323,6 +465,7 @@ static mct_status factor_tall(mct_context *ctx, const double *x, host_mode *md, 
             free(lv);
         }
     }
+#undef XROW
     md->u = u;
     md->yn = yn;
     md->r = r;
@@ -338,18 +481,20 @@ cleanup:
 }
 
 /* Factor n on the host into md (u, r; yn for a tall Gram factor) and sv (min(I, J)
- * values); tmp holds A I B doubles. */
-static mct_status host_factor(mct_context *ctx, const double *x, const size_t *shape,
-                              size_t order, size_t mode, const mct_hosvd_options *o, double *sv,
+ * values); tmp holds A I B doubles. jfull: the column count of the unfolding whose rank
+ * threshold applies (the original tensor's, where x is its compressed form; 0: x's own). */
+static mct_status host_factor(mct_context *ctx, const double *x, const size_t *shape, size_t order,
+                              size_t mode, size_t jfull, const mct_hosvd_options *o, double *sv,
                               double *tmp, host_mode *md) {
     mct_status st = MCT_OK;
     size_t a, i, b;
     mct_view3(shape, order, mode, &a, &i, &b);
     size_t j = a * b, k = i < j ? i : j, want = o->rank ? o->rank[mode] : 0, r;
+    size_t jt = jfull ? jfull : j; /* the threshold's size: the original unfolding's */
     double *g = NULL, *vecs = NULL, *sign = NULL;
-    size_t *best = NULL;
+    double *best = NULL;
     int ok = 0, force = o->method == MCT_FACTOR_GRAM;
-    double svd_thr = o->tol > 0 ? o->tol : (double)(i > j ? i : j) * DBL_EPSILON;
+    double svd_thr = o->tol > 0 ? o->tol : (double)(i > jt ? i : jt) * DBL_EPSILON;
     double thr = force ? (o->tol > 0 ? o->tol : sqrt((double)i * DBL_EPSILON)) : svd_thr;
     *md = (host_mode){a, i, b, j, 0, NULL, NULL};
     MCT_CHECK(want > k, MCT_ERR_RANK,
@@ -365,8 +510,7 @@ static mct_status host_factor(mct_context *ctx, const double *x, const size_t *s
     if (!ok) { /* LAPACK's SVD of the unfolding */
         g = malloc(i * j * sizeof(double));
         vecs = malloc(i * k * sizeof(double));
-        MCT_CHECK(!g || !vecs, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", i,
-                  j);
+        MCT_CHECK(!g || !vecs, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", i, j);
         host_unfold(x, a, i, b, g);
         MCT_TRY(mct_svd(ctx, g, i, j, vecs, sv, NULL));
         r = want;
@@ -379,7 +523,7 @@ static mct_status host_factor(mct_context *ctx, const double *x, const size_t *s
         md->r = r;
     }
     sign = malloc(md->r * sizeof(double));
-    best = malloc(md->r * sizeof(size_t));
+    best = malloc(md->r * sizeof(double));
     MCT_CHECK(!sign || !best, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
     sign_columns(md->u, i, md->r, sign, best);
     if (md->yn)
@@ -394,30 +538,37 @@ cleanup:
     return st;
 }
 
+/* A tall mode's yn (R x A B, NumPy order) folded into a malloc'd (A, R, B) tensor: x x_n U^T. */
+static double *fold_yn(const host_mode *f) {
+    double *y = malloc(f->a * f->r * f->b * sizeof(double));
+    if (y)
+        for (size_t p = 0; p < f->a; p++)
+            for (size_t q = 0; q < f->r; q++)
+                memcpy(y + (p * f->r + q) * f->b, f->yn + q * f->j + p * f->b,
+                       f->b * sizeof(double));
+    return y;
+}
+
 /* The core Z = x x_0 U_0^T ... on the host into *core (malloc'd); a tall Gram mode's
- * product is its yn, folded, and comes first. */
+ * product is its yn, folded, and comes first. done < order: x already holds mode done's
+ * product (the compressed tensor), whose factor is skipped. */
 static mct_status host_core(mct_context *ctx, const double *x, const size_t *shape, size_t order,
-                            const host_mode *md, double **core) {
+                            const host_mode *md, size_t done, double **core) {
     mct_status st = MCT_OK;
     size_t cs[MCT_MAX_ORDER], first = order, c = 1;
     double *cur = NULL, *nxt = NULL;
     memcpy(cs, shape, order * sizeof(size_t));
-    for (size_t m = 0; m < order; m++)
+    for (size_t m = 0; m < order && done == order; m++)
         if (md[m].yn) first = m;
     const double *src = x;
-    if (first < order) { /* yn (R x A B, NumPy order) folded into (A, R, B) */
-        const host_mode *f = &md[first];
-        cur = malloc(f->a * f->r * f->b * sizeof(double));
+    if (first < order) { /* yn folded */
+        cur = fold_yn(&md[first]);
         MCT_CHECK(!cur, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-        for (size_t p = 0; p < f->a; p++)
-            for (size_t q = 0; q < f->r; q++)
-                memcpy(cur + (p * f->r + q) * f->b, f->yn + q * f->j + p * f->b,
-                       f->b * sizeof(double));
-        cs[first] = f->r;
+        cs[first] = md[first].r;
         src = cur;
     }
     for (size_t m = 0; m < order; m++) {
-        if (m == first) continue;
+        if (m == first || m == done) continue;
         size_t a, i, b;
         mct_view3(cs, order, m, &a, &i, &b);
         nxt = malloc(a * md[m].r * b * sizeof(double));
@@ -439,18 +590,83 @@ cleanup:
     return st;
 }
 
+/* Whether the modes other than the tall mode t (factored into f) can be factored on the
+ * compressed tensor Y = x x_t U_t^T, M x N x r3 for a database, instead of on x: x's
+ * unfoldings are Y's times U_t, so their Grams are Y's, up to the values that U_t drops. It
+ * may drop only values below COMPRESS_DROP sigma_1, whose squares change a Gram by 1e-16 of
+ * its largest entry (rounding), and every requested rank must fit Y's unfoldings. Then the
+ * other modes cost passes over Y (K r3 entries) instead of over x (K T). */
+#define COMPRESS_DROP 1e-8
+static int compressible(const mct_hosvd *h, const mct_hosvd_options *o, size_t t,
+                        const host_mode *f) {
+    if (!f->yn || !(h->sv[t][0] > 0)) return 0;
+    if (f->r < f->j && !(h->sv[t][f->r] <= COMPRESS_DROP * h->sv[t][0])) return 0;
+    size_t ys[MCT_MAX_ORDER];
+    memcpy(ys, h->shape, h->order * sizeof(size_t));
+    ys[t] = f->r;
+    for (size_t m = 0; m < h->order; m++) {
+        size_t a, i, b, want = o->rank ? o->rank[m] : 0;
+        mct_view3(ys, h->order, m, &a, &i, &b);
+        if (m != t && want > (i < a * b ? i : a * b)) return 0;
+    }
+    return 1;
+}
+
+/* Whether factoring x (shape) needs host_factor's scratch copy: short rows or fibres. */
+static int needs_tmp(const size_t *shape, size_t order) {
+    int need = 0;
+    for (size_t m = 0; m < order; m++) {
+        size_t a, i, b;
+        mct_view3(shape, order, m, &a, &i, &b);
+        need |= a > 1 && b > 1 && (i > a * b || b < 64);
+    }
+    return need;
+}
+
+/* The other modes and the core on the compressed tensor y (h->shape with mode t at rank
+ * md[t].r; see compressible); y becomes h->coords. tmp: NULL or at least y's size. */
+static mct_status compressed_modes(mct_context *ctx, double *y, size_t t,
+                                   const mct_hosvd_options *o, double *tmp, host_mode *md,
+                                   mct_hosvd *h) {
+    mct_status st = MCT_OK;
+    size_t ys[MCT_MAX_ORDER], ny = 1;
+    memcpy(ys, h->shape, h->order * sizeof(size_t));
+    ys[t] = md[t].r;
+    for (size_t m = 0; m < h->order; m++) ny *= ys[m];
+    double *own = NULL;
+    if (!tmp && needs_tmp(ys, h->order)) tmp = own = malloc(ny * sizeof(double));
+    MCT_CHECK(needs_tmp(ys, h->order) && !tmp, MCT_ERR_NOMEM,
+              "mct_hosvd_compute: malloc of %zu doubles failed", ny);
+    for (size_t m = 0; m < h->order; m++) {
+        if (m == t) continue;
+        size_t a, i, b, ay, by;
+        mct_view3(h->shape, h->order, m, &a, &i, &b);
+        mct_view3(ys, h->order, m, &ay, &i, &by);
+        MCT_TRY(host_factor(ctx, y, ys, h->order, m, a * b, o, h->sv[m], tmp, &md[m]));
+        h->rank[m] = md[m].r;
+        for (size_t c = i < ay * by ? i : ay * by; c < h->nsv[m]; c++) h->sv[m][c] = 0.0;
+    }
+    MCT_TRY(host_core(ctx, y, ys, h->order, md, t, &h->core));
+    h->coords = y;
+    h->coords_mode = t;
+cleanup:
+    free(own);
+    return st;
+}
+
 mct_status mct_hosvd_host(mct_context *ctx, const double *x, size_t n, const mct_hosvd_options *o,
                           mct_hosvd *h) {
     mct_status st = MCT_OK;
     host_mode md[MCT_MAX_ORDER];
     memset(md, 0, sizeof md);
-    double *tmp = NULL;
-    int need = 0; /* a copy of x for short rows or fibres (gram_wide, factor_tall) */
+    double *tmp = NULL, *y = NULL;
+    size_t tall = h->order; /* at most one mode is tall (I > J) */
     for (size_t m = 0; m < h->order; m++) {
         size_t a, i, b;
         mct_view3(h->shape, h->order, m, &a, &i, &b);
-        need |= a > 1 && b > 1 && (i > a * b || b < 64);
+        if (i > a * b) tall = m;
     }
+    int need = needs_tmp(h->shape, h->order); /* a copy of x for short rows or fibres */
     if (need) tmp = malloc(n * sizeof(double));
     mct_blas_region region = mct_blas_enter(1);
     MCT_CHECK(need && !tmp, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc of %zu doubles failed", n);
@@ -458,11 +674,24 @@ mct_status mct_hosvd_host(mct_context *ctx, const double *x, size_t n, const mct
         st = mct_blas_nomem(ctx, "mct_hosvd_compute");
         goto cleanup;
     }
-    for (size_t m = 0; m < h->order; m++) {
-        MCT_TRY(host_factor(ctx, x, h->shape, h->order, m, o, h->sv[m], tmp, &md[m]));
-        h->rank[m] = md[m].r;
+    if (tall < h->order) { /* first: its yn may carry the other modes (compressible) */
+        MCT_TRY(host_factor(ctx, x, h->shape, h->order, tall, 0, o, h->sv[tall], tmp, &md[tall]));
+        h->rank[tall] = md[tall].r;
+        if (compressible(h, o, tall, &md[tall])) {
+            y = fold_yn(&md[tall]);
+            MCT_CHECK(!y, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+            MCT_TRY(compressed_modes(ctx, y, tall, o, tmp, md, h));
+            y = NULL; /* h->coords */
+        }
     }
-    MCT_TRY(host_core(ctx, x, h->shape, h->order, md, &h->core));
+    if (!h->coords) {
+        for (size_t m = 0; m < h->order; m++) {
+            if (m == tall) continue;
+            MCT_TRY(host_factor(ctx, x, h->shape, h->order, m, 0, o, h->sv[m], tmp, &md[m]));
+            h->rank[m] = md[m].r;
+        }
+        MCT_TRY(host_core(ctx, x, h->shape, h->order, md, h->order, &h->core));
+    }
     for (size_t m = 0; m < h->order; m++) {
         h->factor[m] = md[m].u;
         md[m].u = NULL;
@@ -473,7 +702,7 @@ cleanup:
         free(md[m].u);
         free(md[m].yn);
     }
+    free(y);
     free(tmp);
     return st;
 }
-

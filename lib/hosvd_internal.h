@@ -13,6 +13,10 @@ struct mct_hosvd {
     double *factor[MCT_MAX_ORDER]; /* shape[n] x rank[n] */
     double *sv[MCT_MAX_ORDER];     /* nsv[n] = min(I_n, J_n) values, descending */
     double *core;                  /* prod(rank) */
+    /* the host route's compressed tensor x x_c U_c^T (shape with mode c at rank[c]), when it
+     * factored the other modes on it (hosvd_host.c: compressible); NULL otherwise */
+    double *coords;
+    size_t coords_mode;
 };
 
 /* Whether mct_hosvd_compute takes the host route: a CPU device, or MCT_HOSVD_ROUTE=host

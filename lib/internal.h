@@ -11,6 +11,15 @@
 
 #include "mocaptensor.h"
 
+/* For a loop of compares and selects that GCC vectorizes only when a compare may become a
+ * select (no floating-point exception flags are read anywhere in the library, so none can
+ * be lost): the same results, bit for bit. */
+#if defined(__GNUC__) && !defined(__clang__)
+#define MCT_NO_TRAPPING_MATH __attribute__((optimize("no-trapping-math")))
+#else
+#define MCT_NO_TRAPPING_MATH
+#endif
+
 #ifndef CL_TARGET_OPENCL_VERSION
 #define CL_TARGET_OPENCL_VERSION 120
 #endif
@@ -274,15 +283,26 @@ mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_
 mct_status mct_check_queries(mct_context *ctx, const double *queries, size_t q, size_t t,
                              double *max_abs, const char *fn);
 
+/* mct_hosvd_compute for an x already checked (every entry finite, amax = max |x|): no pass
+ * over x of its own. */
+mct_status mct_hosvd_compute_checked(mct_context *ctx, const double *x, const size_t *shape,
+                                     size_t order, const mct_hosvd_options *opts, double amax,
+                                     mct_hosvd **out);
+/* Moves h's factors (order of them), core and compressed tensor (NULL when it has none; its
+ * mode in *coords_mode, else order) to the caller, who frees them. */
+void mct_hosvd_release(mct_hosvd *h, double **factor, double **core, double **coords,
+                       size_t *coords_mode);
+
 /* The truncated HOSVD of a database, D ~ Z x1 U1 x2 U2 x3 U3 (SVD route). */
 typedef struct {
     size_t r[3];              /* the core's shape (r1, r2, r3) */
     double *u1, *u2, *u3, *z; /* M x r1, N x r2, T x r3, r1 x r2 x r3 */
+    double *c0; /* K x r3: c0[k, c] = <D_k, u3_c>, where the HOSVD made it (else NULL) */
 } mct_tucker3;
 /* rank (3 entries; NULL or 0 entries: the numerical rank) and tol as in mct_hosvd_options;
- * a failed allocation names fn. */
+ * d already checked by mct_check_database, which gave dmax = max |d|. */
 mct_status mct_tucker3_compute(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
-                               const size_t *rank, double tol, const char *fn, mct_tucker3 *out);
+                               double dmax, const size_t *rank, double tol, mct_tucker3 *out);
 void mct_tucker3_free(mct_tucker3 *f);
 
 /* |d - U3 c|^2 for the query d (t entries) and c = U3^T d (r3): |d|^2 - |c|^2, unless that is

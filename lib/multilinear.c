@@ -124,7 +124,7 @@ mct_status mct_multilinear_create(mct_context *ctx, const double *d, size_t m, s
     mct_clear_error(ctx);
     mct_status st = MCT_OK;
     mct_multilinear *ml = NULL;
-    mct_tucker3 f = {{0, 0, 0}, NULL, NULL, NULL, NULL};
+    mct_tucker3 f = {{0, 0, 0}, NULL, NULL, NULL, NULL, NULL};
     double *tmp = NULL;
     size_t total;
     if (out) *out = NULL;
@@ -134,8 +134,9 @@ mct_status mct_multilinear_create(mct_context *ctx, const double *d, size_t m, s
               "mct_multilinear_create: tol %g is not in [0, 1)", o.tol);
     MCT_CHECK(!(isfinite(o.ridge) && o.ridge >= 0), MCT_ERR_INVALID_ARG,
               "mct_multilinear_create: ridge %g is not a finite number >= 0", o.ridge);
-    MCT_TRY(mct_check_database(ctx, d, m, n, t, NULL, "mct_multilinear_create"));
-    MCT_TRY(mct_tucker3_compute(ctx, d, m, n, t, o.rank, o.tol, "mct_multilinear_create", &f));
+    double dmax = 0;
+    MCT_TRY(mct_check_database(ctx, d, m, n, t, &dmax, "mct_multilinear_create"));
+    MCT_TRY(mct_tucker3_compute(ctx, d, m, n, t, dmax, o.rank, o.tol, &f));
 
     ml = calloc(1, sizeof *ml);
     MCT_CHECK(!ml, MCT_ERR_NOMEM, "mct_multilinear_create: calloc failed");
@@ -148,7 +149,7 @@ mct_status mct_multilinear_create(mct_context *ctx, const double *d, size_t m, s
     ml->u2 = f.u2;
     ml->u3 = f.u3;
     ml->z = f.z;
-    memset(&f, 0, sizeof f); /* owned by ml now */
+    f.u1 = f.u2 = f.u3 = f.z = NULL; /* owned by ml now */
     size_t r1 = ml->r[0], r2 = ml->r[1], r3 = ml->r[2], L = r1 * r2 * r3;
     ml->w = malloc(n * r3 * r1 * sizeof(double));
     ml->s = malloc(n * r1 * r3 * sizeof(double));

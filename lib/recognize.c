@@ -107,14 +107,16 @@ static void criterion_weights(mct_recognizer *r) {
     }
 }
 
-/* C0 = D x3 U3^T (rows of D against rows of U3^T: on the host with host products, else on the
- * weights on the device. */
-static mct_status device_side(mct_recognizer *r, const double *d) {
+/* C0 = D x3 U3^T (rows of D against rows of U3^T: on the host with host products, where the
+ * HOSVD has not made it (have_c0), else on the device, with U3^T, the core and the weights
+ * kept there. */
+static mct_status device_side(mct_recognizer *r, const double *d, int have_c0) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
     size_t t = r->t, K = r->k, r3 = r->r[2], L = r->r[0] * r->r[1] * r3;
     double *u3t = NULL;
     cl_mem db = NULL;
+    if (r->o.products == MCT_PRODUCTS_HOST && have_c0) return MCT_OK;
     if (r->o.products == MCT_PRODUCTS_HOST) /* nothing on the device: C0 by the queries' pass */
         return mct_pass_over_t(r->u3, t, r3, d, K, r->c0) == 0
                    ? MCT_OK
@@ -186,18 +188,20 @@ mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, si
     }
 
     mct_tucker3 f;
-    MCT_TRY(mct_tucker3_compute(ctx, d, m, n, t, NULL, o.rank_tol > 0 ? o.rank_tol : 0,
-                                "mct_recognizer_create", &f));
+    MCT_TRY(mct_tucker3_compute(ctx, d, m, n, t, dmax * r->scale, NULL,
+                                o.rank_tol > 0 ? o.rank_tol : 0, &f));
     memcpy(r->r, f.r, sizeof r->r);
     r->u1 = f.u1;
     r->u2 = f.u2;
     r->u3 = f.u3;
     r->z = f.z;
+    r->c0 = f.c0; /* the HOSVD's own D x3 U3^T where it made one (else device_side) */
     r->inv = malloc(r->r[0] * r->r[1] * r->r[2] * sizeof(double));
-    r->c0 = malloc(r->k * r->r[2] * sizeof(double));
+    if (!r->c0) r->c0 = malloc(r->k * r->r[2] * sizeof(double));
     MCT_CHECK(!r->inv || !r->c0, MCT_ERR_NOMEM, "mct_recognizer_create: malloc failed");
+    int have_c0 = f.c0 != NULL;
     criterion_weights(r);
-    MCT_TRY(device_side(r, d));
+    MCT_TRY(device_side(r, d, have_c0));
     if (o.path == MCT_PATH_FAST) MCT_TRY(mct_fast_setup(r));
     *out = r;
     r = NULL;

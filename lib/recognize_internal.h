@@ -153,8 +153,8 @@ double mct_cauchy_core(const mct_recognizer *r, const mct_candidate *cand, size_
 
 /* recognize_batch.c */
 /* proj (n x r3) = rows (n x T) U3 (T x r3), each row by the same fixed-order sums whatever n
- * and the thread count (the queries' pass over T, and the database's C0 with host products,
- * so that a database fibre as a query has exactly its C0 row). 0, or -1: a malloc failed. */
+ * and the thread count (the queries' pass over T, and the database's C0 with host products
+ * where the HOSVD did not give it). 0, or -1: a malloc failed. */
 int mct_pass_over_t(const double *u3, size_t T, size_t r3, const double *rows, size_t n,
                     double *proj);
 /* The criterion between the database's core and a candidate's core zn (r1 x r2 x r3). */

@@ -130,6 +130,69 @@ static void routes_agree(mct_context *ctx) {
     free(x);
 }
 
+/* The host route factors the modes other than a tall one on the compressed tensor
+ * X x_t U_t^T where U_t keeps all of X (to rounding): the same singular values, factors and
+ * core as LAPACK's SVD of every unfolding of X itself, for a T mode with decaying values (a
+ * database's), a rank-deficient T mode, and a requested T-mode rank that drops real values
+ * (where the other modes must come from X: compressed, mode 0 would differ by ~1e-2). */
+static void compressed_route(mct_context *ctx) {
+    for (int c = 0; c < 4; c++) {
+        /* c = 3: J = 270, past the striped passes' TALL_STRIPED_MAX (hosvd_host.c) */
+        const size_t shape[3] = {c == 3 ? 3 : 8, c == 3 ? 90 : 3, c == 3 ? 300 : 200};
+        const size_t K = shape[0] * shape[1], T = shape[2];
+        size_t rank = c == 1 ? 10 : K; /* fibres: combinations of `rank` directions */
+        double *g = rand_array(K * rank), *v = rand_array(rank * T), *x = calloc(K * T, 8);
+        for (size_t k = 0; k < K; k++)
+            for (size_t e = 0; e < rank; e++)
+                for (size_t t = 0; t < T; t++)
+                    x[k * T + t] +=
+                        g[k * rank + e] * pow(10.0, -3.0 * (double)e / (double)K) * v[e * T + t];
+        size_t want[3] = {0, 0, c == 2 ? 6 : 0};
+        mct_hosvd_options oa = mct_hosvd_options_default(), os = oa;
+        oa.rank = os.rank = want;
+        os.method = MCT_FACTOR_SVD;
+        mct_hosvd *ha = NULL, *hs = NULL;
+        CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, 3, &oa, &ha));
+        CHECK_OK(ctx, mct_hosvd_compute(ctx, x, shape, 3, &os, &hs));
+        size_t ra[3] = {0}, rs[3] = {0};
+        if (ha && hs) {
+            mct_hosvd_ranks(ha, ra);
+            mct_hosvd_ranks(hs, rs);
+        }
+        CHECK(ha && hs && memcmp(ra, rs, sizeof ra) == 0,
+              "compressed %d: ranks (%zu,%zu,%zu) vs svd (%zu,%zu,%zu)", c, ra[0], ra[1], ra[2],
+              rs[0], rs[1], rs[2]);
+        for (size_t n = 0; n < 3 && ha && hs && !memcmp(ra, rs, sizeof ra); n++) {
+            double a[512], b[512], *ua = malloc(T * K * 8), *ub = malloc(T * K * 8);
+            size_t ca, cb;
+            mct_hosvd_singular_values(ha, n, a, &ca);
+            mct_hosvd_singular_values(hs, n, b, &cb);
+            CHECK(ca == cb && rel_err(a, b, ca) < 1e-12, "compressed %d: mode %zu values %.3g", c,
+                  n, rel_err(a, b, ca));
+            mct_hosvd_factor(ha, n, ua);
+            mct_hosvd_factor(hs, n, ub);
+            double e = rel_err(ua, ub, shape[n] * ra[n]);
+            CHECK(e < 1e-9, "compressed %d: factor %zu differs by %.3g", c, n, e);
+            free(ua);
+            free(ub);
+        }
+        if (ha && hs && !memcmp(ra, rs, sizeof ra)) {
+            double *za = malloc(prod(ra, 3) * 8), *zs = malloc(prod(ra, 3) * 8);
+            mct_hosvd_core(ha, za);
+            mct_hosvd_core(hs, zs);
+            CHECK(rel_err(za, zs, prod(ra, 3)) < 1e-10, "compressed %d: core differs by %.3g", c,
+                  rel_err(za, zs, prod(ra, 3)));
+            free(za);
+            free(zs);
+        }
+        mct_hosvd_destroy(ha);
+        mct_hosvd_destroy(hs);
+        free(g);
+        free(v);
+        free(x);
+    }
+}
+
 /* truncation by rank and by tolerance on a tensor of known multilinear rank (2, 3, 2) */
 static void truncation(mct_context *ctx) {
     const size_t shape[3] = {7, 5, 40}, r0[3] = {2, 3, 2};
@@ -213,8 +276,8 @@ static void scaled_like(mct_context *ctx, const double *x, const size_t *shape, 
         mct_hosvd_singular_values(h, n, a, &ca);
         mct_hosvd_singular_values(hr, n, b, &cb);
         for (size_t c = 0; c < keep; c++) a[c] /= s;
-        CHECK(ca == cb && rel_err(a, b, keep) < 1e-12, "%s at %g: singular values of mode %zu (%.3g)",
-              name, s, n, rel_err(a, b, keep));
+        CHECK(ca == cb && rel_err(a, b, keep) < 1e-12,
+              "%s at %g: singular values of mode %zu (%.3g)", name, s, n, rel_err(a, b, keep));
         double *ua = malloc(shape[n] * r[n] * sizeof(double));
         double *ub = malloc(shape[n] * r[n] * sizeof(double));
         mct_hosvd_factor(h, n, ua);
@@ -336,6 +399,7 @@ int main(void) {
             }
         }
         routes_agree(ctx);
+        compressed_route(ctx);
         truncation(ctx);
         scales(ctx);
     }

@@ -114,7 +114,10 @@ def test_a_query_beyond_the_databases_magnitude_is_refused():
     with pytest.raises(ValueError, match=r"queries\[2\] has magnitude"):
         mct.recognition_scores(D, Q)
     E = mct.recognition_scores(D * 1e-300, Q[:2] * 1e-300)
-    np.testing.assert_allclose(E, mct.recognition_scores(D, Q[:2]), rtol=1e-8, atol=1e-12)
+    # atol: the two queries are database fibres, whose own cells score at rounding level
+    # (a few 1e-12: 81 core entries' relative differences, each some 1e-14)
+    np.testing.assert_allclose(E, mct.recognition_scores(D, Q[:2]), rtol=1e-8, atol=1e-10)
+    assert E[0, 0, 0] < 1e-10 and E[1, 1, 1] < 1e-10
 
 
 @pytest.mark.parametrize(
