@@ -77,7 +77,7 @@ def main():
     args = ap.parse_args()
     info = mt.device_info()
     print(f"machine: {platform.processor() or platform.machine()}, device {info['device']}")
-    case(10, 3, 18000, peer_reps=3, ours_reps=10)
+    case(10, 3, 18000, peer_reps=3, ours_reps=50)
     batch(10, 3, 18000, 1000)
     if args.big:
         case(30, 5, 18000, peer_reps=1, ours_reps=3)
