@@ -13,7 +13,7 @@
  * to eps sigma_1 / |sigma_k - sigma_l| (the SVD's bound) and sqrt(K_kk) gives the singular
  * values. That costs two to three times the Gram itself, and buys little where the values
  * are close together: the Gram's errors are (sigma_1 / sigma_k) times the SVD's, so AUTO
- * refines only where sigma_1 / sigma_r > REFINE_SPREAD (a random 100 x 20 x 18000 tensor
+ * refines only where sigma_1 / sigma_r > MCT_HOSVD_REFINE_SPREAD (a random 100 x 20 x 18000 tensor
  * has at most 2.1, a motion database 10 to 1000). A tall mode goes first: where its factor
  * keeps all of the tensor (compressible), the other modes and the core come from the
  * compressed tensor X x_t U_t^T (a database's M x N x r3 coordinates, which the recognizer
@@ -32,11 +32,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define GRAM_SPREAD 1e4          /* sigma_1 / sigma_r beyond which AUTO takes the SVD */
-#define REFINE_MAX_ANGLE 1e-7    /* the first order's error is the angle squared */
-#define REFINE_SPREAD 3.0        /* AUTO refines a Gram whose sigma_1 / sigma_r exceeds this */
-#define SHORTCUT_MAX_ERROR 1e-12 /* a tall mode's U^T X from its eigenpairs up to this */
-#define REFINE_BLOCK 512         /* columns of W formed at a time (stays in cache) */
+#define GRAM_SPREAD 1e4       /* sigma_1 / sigma_r beyond which AUTO takes the SVD */
+#define REFINE_MAX_ANGLE 1e-7 /* the first order's error is the angle squared */
+#define REFINE_BLOCK 512      /* columns of W formed at a time (stays in cache) */
 
 int mct_hosvd_use_host(const mct_context *ctx) {
     const char *env = getenv("MCT_HOSVD_ROUTE"); /* "host" or "device": tests, benchmarks */
@@ -52,7 +50,7 @@ static void host_unfold(const double *x, size_t a, size_t i, size_t b, double *m
             memcpy(m + q * a * b + p * b, x + (p * i + q) * b, b * sizeof(double));
 }
 
-static void mirror_upper(double *g, size_t n) {
+void mct_hosvd_mirror_upper(double *g, size_t n) {
     for (size_t r = 1; r < n; r++)
         for (size_t c = 0; c < r; c++) g[r * n + c] = g[c * n + r];
 }
@@ -62,8 +60,8 @@ static void mirror_upper(double *g, size_t n) {
  * sigma_1^2 (formation and eigensolver), so a value within noise of the rank threshold
  * thr^2 cannot be placed on either side of it. Trusted when every value is clearly above
  * or below thr^2 (or the rank `want` was given) and sigma_r >= sigma_1 / GRAM_SPREAD. */
-static int gram_trusted(const double *w, size_t n, size_t len, size_t want, double thr,
-                        size_t *rank) {
+int mct_hosvd_gram_trusted(const double *w, size_t n, size_t len, size_t want, double thr,
+                           size_t *rank) {
     if (!(w[0] > 0)) return 0;
     double noise = (16.0 + 2.0 * sqrt((double)len) + (double)n) * DBL_EPSILON * w[0];
     size_t r = want;
@@ -82,7 +80,7 @@ static int gram_trusted(const double *w, size_t n, size_t len, size_t want, doub
 /* The first-order rotation of the nearly diagonal symmetric K (n x n) into a (n x n):
  * a_kl = delta_kl + K_kl / (K_ll - K_kk) for the columns l < r (all rows k); 0 when some
  * angle with a kept column exceeds REFINE_MAX_ANGLE or the diagonal is not descending. */
-static int first_order(const double *K, size_t n, size_t r, double *a) {
+int mct_hosvd_first_order(const double *K, size_t n, size_t r, double *a) {
     for (size_t l = 0; l < r; l++) {
         if (l && K[l * n + l] > K[(l - 1) * n + l - 1]) return 0;
         for (size_t k = 0; k < n; k++) {
@@ -124,13 +122,6 @@ static void sign_columns(double *restrict u, size_t m, size_t k, double *restric
             for (size_t c = 0; c < k; c++) u[r * k + c] *= sign[c];
 }
 
-/* One mode of the host route: x viewed as (a, i, b), j = a b; the factor u (i x r); for a
- * tall Gram factor also yn = (X x_n U^T)_(n) (r x j). */
-typedef struct {
-    size_t a, i, b, j, r;
-    double *u, *yn;
-} host_mode;
-
 /* y = x x_m U^T: x viewed as (A, I, B), U (I x R) with leading dimension ldu, y (A, R, B). */
 static void host_mode_product(const double *x, size_t a, size_t i, size_t b, const double *u,
                               size_t r, size_t ldu, double *y) {
@@ -158,7 +149,7 @@ static void gram_wide(const double *x, size_t a, size_t i, size_t b, double *g, 
         cblas_dsyrk(CblasRowMajor, CblasUpper, CblasNoTrans, (int)i, (int)(a * b), 1.0, tmp,
                     (int)(a * b), 0.0, g, (int)i);
     }
-    mirror_upper(g, i);
+    mct_hosvd_mirror_upper(g, i);
 }
 
 /* K (I x I) = W W^T with W = U^T X_(n) (U = u, I x I), x viewed as (A, I, B), W formed cb
@@ -186,12 +177,12 @@ static void refined_gram(const double *x, size_t a, size_t i, size_t b, const do
                 first = 0;
             }
     }
-    mirror_upper(k, i);
+    mct_hosvd_mirror_upper(k, i);
 }
 
 /* A wide mode from its Gram into md (u, r) and sv; refined unless force (method GRAM).
  * *ok = 0 when it cannot be trusted. tmp: A I B doubles. */
-static mct_status factor_wide(mct_context *ctx, const double *x, host_mode *md, double thr,
+static mct_status factor_wide(mct_context *ctx, const double *x, mct_host_mode *md, double thr,
                               size_t want, int force, double *sv, double *tmp, int *ok) {
     mct_status st = MCT_OK;
     size_t a = md->a, i = md->i, b = md->b, j = md->j, k = i < j ? i : j, r = 0;
@@ -205,12 +196,12 @@ static mct_status factor_wide(mct_context *ctx, const double *x, host_mode *md, 
     if (force) { /* method GRAM: the values the Gram resolves */
         while (r < k && sv[r] > thr * sv[0]) r++;
         r = want ? want : r ? r : 1; /* a zero tensor keeps one (zero) component */
-    } else if (!(*ok = gram_trusted(w, i, j, want, thr, &r))) {
+    } else if (!(*ok = mct_hosvd_gram_trusted(w, i, j, want, thr, &r))) {
         goto cleanup;
     }
     u = malloc(i * r * sizeof(double));
     MCT_CHECK(!u, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", i, r);
-    if (force || sv[0] <= REFINE_SPREAD * sv[r - 1]) {
+    if (force || sv[0] <= MCT_HOSVD_REFINE_SPREAD * sv[r - 1]) {
         for (size_t row = 0; row < i; row++) memcpy(u + row * r, g + row * i, r * sizeof(double));
     } else { /* K = W W^T with W = U^T X_(n), a block of columns at a time; U <- U (I + A) */
         size_t cb = b > 1 && b < REFINE_BLOCK ? b : REFINE_BLOCK;
@@ -219,7 +210,7 @@ static mct_status factor_wide(mct_context *ctx, const double *x, host_mode *md, 
         rot = malloc(i * r * sizeof(double));
         MCT_CHECK(!y || !km || !rot, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
         refined_gram(x, a, i, b, g, y, cb, km);
-        if (!(*ok = first_order(km, i, r, rot))) goto cleanup;
+        if (!(*ok = mct_hosvd_first_order(km, i, r, rot))) goto cleanup;
         cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)i, (int)r, (int)i, 1.0, g,
                     (int)i, rot, (int)r, 0.0, u, (int)r);
         for (size_t c = 0; c < r; c++) sv[c] = sqrt(km[c * i + c]);
@@ -238,254 +229,12 @@ cleanup:
     return st;
 }
 
-/* The tall mode's passes over X_(n) = op(M) (I x J), a block of TALL_BLOCK rows at a time,
- * in TALL_STRIPES fixed stripes of rows that run in parallel (mct_parallel: OpenBLAS at one
- * thread inside), each stripe's sum kept apart and the stripes added in their order: the same
- * bits whatever the thread count. Taken where the stripes' partial sums are small (J up to
- * TALL_STRIPED_MAX: a database's T mode, J = M N); larger J are few passes of large dgemms,
- * which OpenBLAS threads itself.
- *   pass 0: H = X_(n)^T X_(n) (J x J, upper triangle);
- *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B never whole;
- *   pass 2: U = X_(n) V into u (I x r) and, with yn set, yn = U^T X_(n) (r x J). */
-#define TALL_BLOCK 512
-#define TALL_STRIPES 8
-#define TALL_STRIPED_MAX 256
-typedef struct {
-    mct_loop loop;
-    const double *m, *v;
-    size_t ldm, ldv, i, j, r;
-    int trans, pass, yn;
-    double *u, *part; /* part: TALL_STRIPES sums of psize doubles */
-    size_t psize;
-} tall_job;
-
-static void tall_worker(void *arg, unsigned tid) {
-    (void)tid;
-    tall_job *t = arg;
-    size_t r = t->r, j = t->j;
-    CBLAS_TRANSPOSE opx = t->trans ? CblasTrans : CblasNoTrans;
-    double *blk = t->pass == 1 ? malloc(TALL_BLOCK * r * sizeof(double)) : NULL;
-    if (t->pass == 1 && !blk) {
-        atomic_store(&t->loop.failed, 1);
-        return;
-    }
-    for (;;) {
-        size_t sidx = atomic_fetch_add(&t->loop.next, 1);
-        if (sidx >= TALL_STRIPES) break;
-        size_t s0 = t->i * sidx / TALL_STRIPES, s1 = t->i * (sidx + 1) / TALL_STRIPES;
-        double *sum = t->part + sidx * t->psize;
-        if (s0 == s1) memset(sum, 0, t->psize * sizeof(double));
-        for (size_t r0 = s0; r0 < s1; r0 += TALL_BLOCK) {
-            size_t nr = s1 - r0 < TALL_BLOCK ? s1 - r0 : TALL_BLOCK;
-            const double *xr = t->trans ? t->m + r0 : t->m + r0 * t->ldm;
-            double beta = r0 > s0 ? 1.0 : 0.0;
-            if (t->pass == 0) {
-                cblas_dsyrk(CblasRowMajor, CblasUpper, t->trans ? CblasNoTrans : CblasTrans, (int)j,
-                            (int)nr, 1.0, xr, (int)t->ldm, beta, sum, (int)j);
-            } else if (t->pass == 1) {
-                cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
-                            (int)t->ldm, t->v, (int)t->ldv, 0.0, blk, (int)r);
-                cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, blk,
-                            (int)r, beta, sum, (int)r);
-            } else {
-                double *ub = t->u + r0 * r;
-                cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
-                            (int)t->ldm, t->v, (int)t->ldv, 0.0, ub, (int)r);
-                if (t->yn)
-                    cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0, ub,
-                                (int)r, xr, (int)t->ldm, beta, sum, (int)j);
-            }
-        }
-    }
-    free(blk);
-}
-
-/* One striped pass (see tall_job) with the stripes' sums added into out (psize doubles);
- * -1 when a malloc failed. */
-static int tall_pass(tall_job *t, double *out) {
-    t->part = t->psize ? malloc(TALL_STRIPES * t->psize * sizeof(double)) : NULL;
-    if (t->psize && !t->part) return -1;
-    atomic_store(&t->loop.next, 0);
-    atomic_store(&t->loop.failed, 0);
-    mct_parallel(mct_num_threads(TALL_STRIPES), tall_worker, t);
-    int failed = atomic_load(&t->loop.failed);
-    if (!failed && out) {
-        memcpy(out, t->part, t->psize * sizeof(double));
-        for (size_t sidx = 1; sidx < TALL_STRIPES; sidx++)
-            for (size_t e = 0; e < t->psize; e++) out[e] += t->part[sidx * t->psize + e];
-    }
-    free(t->part);
-    t->part = NULL;
-    return failed ? -1 : 0;
-}
-
-/* A tall mode (I > J) from H = X_(n)^T X_(n) into md (u, r, yn) and sv; refined unless force
- * (then one Cholesky-QR step makes U orthonormal). *ok = 0 when it cannot be trusted.
- * tmp: A I B doubles. */
-static mct_status factor_tall(mct_context *ctx, const double *x, host_mode *md, double thr,
-                              size_t want, int force, double *sv, double *tmp, int *ok) {
-    mct_status st = MCT_OK;
-    size_t a = md->a, i = md->i, b = md->b, j = md->j, r = 0;
-    double *h = malloc(j * j * sizeof(double)), *w = malloc(j * sizeof(double));
-    double *u = NULL, *yn = NULL, *km = NULL, *rot = NULL;
-    MCT_CHECK(!h || !w, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", j, j);
-    /* X_(n) = op(M): M^T when b == 1 (M = x, A x I), M when a == 1 (M = x, I x B), else the
-     * fibres F (J x I) transposed */
-    const double *m = x;
-    int trans = 1;
-    size_t ldm = i;
-    if (b != 1 && a == 1) {
-        trans = 0;
-        ldm = b;
-    } else if (b != 1) {
-        for (size_t p = 0; p < a; p++) mct_transpose(x + p * i * b, i, b, tmp + p * b * i);
-        m = tmp;
-    }
-    int striped = j <= TALL_STRIPED_MAX;
-    tall_job tj = {{0, 0}, m, NULL, ldm, 0, i, j, 0, trans, 0, 0, NULL, NULL, j * j};
-    if (striped) {
-        MCT_CHECK(tall_pass(&tj, h), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-    } else {
-        cblas_dsyrk(CblasRowMajor, CblasUpper, trans ? CblasNoTrans : CblasTrans, (int)j, (int)i,
-                    1.0, m, (int)ldm, 0.0, h, (int)j);
-    }
-    mirror_upper(h, j);
-    MCT_TRY(mct_syev_desc(ctx, h, j, w));
-    for (size_t c = 0; c < j; c++) sv[c] = w[c] > 0 ? sqrt(w[c]) : 0.0;
-    if (force) {
-        while (r < j && sv[r] > thr * sv[0]) r++;
-        if (want) r = want;
-        *ok = r > 0 && sv[r - 1] > 0;
-    } else {
-        *ok = gram_trusted(w, j, i, want, thr, &r);
-    }
-    if (!*ok) goto cleanup;
-    u = malloc(i * r * sizeof(double));
-    yn = malloc(r * j * sizeof(double));
-    km = malloc(r * r * sizeof(double));
-    rot = malloc(r * r * sizeof(double));
-    MCT_CHECK(!u || !yn || !km || !rot, MCT_ERR_NOMEM,
-              "mct_hosvd_compute: malloc(%zu x %zu) failed", i, r);
-    /* op(X_(n)) rows r0.. start at xrow(r0): columns of M (trans) or its rows */
-#define XROW(r0) (trans ? m + (r0) : m + (r0)*ldm)
-    CBLAS_TRANSPOSE opx = trans ? CblasTrans : CblasNoTrans;
-    if (force || sv[0] <= REFINE_SPREAD * sv[r - 1]) {
-        /* B = X_(n) V_r into u; U = B L^-1/2, then U^T U = R^T R, U <- U R^-1,
-         * yn = R^-T L^1/2 V_r^T */
-        cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)i, (int)r, (int)j, 1.0, m, (int)ldm, h,
-                    (int)j, 0.0, u, (int)r);
-        for (size_t row = 0; row < i; row++)
-            for (size_t c = 0; c < r; c++) u[row * r + c] /= sv[c];
-        /* U's columns are orthogonal to about eps (sigma_1 / sigma_r)^2 sqrt(J): the
-         * Cholesky-QR step only where that shows (R = I otherwise) */
-        double spread = sv[0] / sv[r - 1];
-        int step = spread * spread * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
-        if (step) {
-            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)i, 1.0, u, (int)r, 0.0,
-                        km, (int)r);
-            if (!(*ok =
-                      LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'U', (lapack_int)r, km, (lapack_int)r) == 0))
-                goto cleanup;
-            for (size_t q = 1; q < r; q++)
-                for (size_t c = 0; c < q; c++) km[q * r + c] = 0.0;
-        }
-        if (step)
-            cblas_dtrsm(CblasRowMajor, CblasRight, CblasUpper, CblasNoTrans, CblasNonUnit, (int)i,
-                        (int)r, 1.0, km, (int)r, u, (int)r);
-        for (size_t c = 0; c < r; c++)
-            for (size_t e = 0; e < j; e++) yn[c * j + e] = sv[c] * h[e * j + c];
-        if (step)
-            cblas_dtrsm(CblasRowMajor, CblasLeft, CblasUpper, CblasTrans, CblasNonUnit, (int)r,
-                        (int)j, 1.0, km, (int)r, yn, (int)j);
-    } else {
-        /* K = B^T B with B = X_(n) V_r, U = B (I + A) S^-1 with S = diag(K)^1/2. Two passes
-         * over X_(n), a block of nb rows at a time (in cache), and B never whole: the first
-         * sums K over B's blocks, the second writes U = X_(n) (V_r (I + A) S^-1) and, where
-         * the eigenpairs' shortcut could show an error (yn_direct), sums yn = U^T X_(n). */
-        size_t nb = i < TALL_BLOCK ? i : TALL_BLOCK;
-        double *blk = malloc((nb * r + j * r) * sizeof(double)), *vm = blk + nb * r;
-        MCT_CHECK(!blk, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", nb, r);
-        tj.pass = 1;
-        tj.v = h;
-        tj.ldv = j;
-        tj.r = r;
-        tj.psize = r * r;
-        if (striped && tall_pass(&tj, km) != 0) {
-            free(blk);
-            MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-        }
-        for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
-            size_t nr = i - r0 < nb ? i - r0 : nb;
-            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
-                        (int)ldm, h, (int)j, 0.0, blk, (int)r);
-            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, blk, (int)r,
-                        r0 ? 1.0 : 0.0, km, (int)r);
-        }
-        mirror_upper(km, r);
-        if (!(*ok = first_order(km, r, r, rot))) {
-            free(blk);
-            goto cleanup;
-        }
-        for (size_t c = 0; c < r; c++) sv[c] = sqrt(km[c * r + c]);
-        for (size_t c = r; c < j; c++) sv[c] = fmin(sv[c], sv[r - 1]);
-        for (size_t q = 0; q < r; q++)
-            for (size_t c = 0; c < r; c++) rot[q * r + c] /= sv[c];
-        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)j, (int)r, (int)r, 1.0, h,
-                    (int)j, rot, (int)r, 0.0, vm, (int)r);
-        /* yn = U^T X_(n): S^-1 (I + A)^T L_r V_r^T from the eigenpairs, whose rows carry an
-         * error of about eps sqrt(J) sigma_1 / sigma_k relative to the direct product's;
-         * summed in the second pass where that could show (above 1e-12) */
-        int yn_direct = sv[0] / sv[r - 1] * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
-        tj.pass = 2;
-        tj.v = vm;
-        tj.ldv = r;
-        tj.u = u;
-        tj.yn = yn_direct;
-        tj.psize = yn_direct ? r * j : 0;
-        if (striped && tall_pass(&tj, yn_direct ? yn : NULL) != 0) {
-            free(blk);
-            MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-        }
-        for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
-            size_t nr = i - r0 < nb ? i - r0 : nb;
-            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
-                        (int)ldm, vm, (int)r, 0.0, u + r0 * r, (int)r);
-            if (yn_direct)
-                cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0,
-                            u + r0 * r, (int)r, XROW(r0), (int)ldm, r0 ? 1.0 : 0.0, yn, (int)j);
-        }
-        free(blk);
-        if (!yn_direct) {
-            double *lv = malloc(r * j * sizeof(double));
-            MCT_CHECK(!lv, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", r, j);
-            for (size_t c = 0; c < r; c++)
-                for (size_t e = 0; e < j; e++) lv[c * j + e] = w[c] * h[e * j + c];
-            cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)r, (int)j, (int)r, 1.0, rot,
-                        (int)r, lv, (int)j, 0.0, yn, (int)j);
-            free(lv);
-        }
-    }
-#undef XROW
-    md->u = u;
-    md->yn = yn;
-    md->r = r;
-    u = yn = NULL;
-cleanup:
-    free(h);
-    free(w);
-    free(u);
-    free(yn);
-    free(km);
-    free(rot);
-    return st;
-}
-
 /* Factor n on the host into md (u, r; yn for a tall Gram factor) and sv (min(I, J)
  * values); tmp holds A I B doubles. jfull: the column count of the unfolding whose rank
  * threshold applies (the original tensor's, where x is its compressed form; 0: x's own). */
 static mct_status host_factor(mct_context *ctx, const double *x, const size_t *shape, size_t order,
                               size_t mode, size_t jfull, const mct_hosvd_options *o, double *sv,
-                              double *tmp, host_mode *md) {
+                              double *tmp, mct_host_mode *md) {
     mct_status st = MCT_OK;
     size_t a, i, b;
     mct_view3(shape, order, mode, &a, &i, &b);
@@ -496,14 +245,14 @@ static mct_status host_factor(mct_context *ctx, const double *x, const size_t *s
     int ok = 0, force = o->method == MCT_FACTOR_GRAM;
     double svd_thr = o->tol > 0 ? o->tol : (double)(i > jt ? i : jt) * DBL_EPSILON;
     double thr = force ? (o->tol > 0 ? o->tol : sqrt((double)i * DBL_EPSILON)) : svd_thr;
-    *md = (host_mode){a, i, b, j, 0, NULL, NULL};
+    *md = (mct_host_mode){a, i, b, j, 0, NULL, NULL};
     MCT_CHECK(want > k, MCT_ERR_RANK,
               "mct_hosvd_compute: rank[%zu] = %zu but the mode-%zu unfolding is %zu x %zu "
               "(at most %zu)",
               mode, want, mode, i, j, k);
     if (o->method != MCT_FACTOR_SVD) {
         if (i > j)
-            MCT_TRY(factor_tall(ctx, x, md, thr, want, force, sv, tmp, &ok));
+            MCT_TRY(mct_hosvd_factor_tall(ctx, x, md, thr, want, force, sv, tmp, &ok));
         else
             MCT_TRY(factor_wide(ctx, x, md, thr, want, force, sv, tmp, &ok));
     }
@@ -539,7 +288,7 @@ cleanup:
 }
 
 /* A tall mode's yn (R x A B, NumPy order) folded into a malloc'd (A, R, B) tensor: x x_n U^T. */
-static double *fold_yn(const host_mode *f) {
+static double *fold_yn(const mct_host_mode *f) {
     double *y = malloc(f->a * f->r * f->b * sizeof(double));
     if (y)
         for (size_t p = 0; p < f->a; p++)
@@ -553,7 +302,7 @@ static double *fold_yn(const host_mode *f) {
  * product is its yn, folded, and comes first. done < order: x already holds mode done's
  * product (the compressed tensor), whose factor is skipped. */
 static mct_status host_core(mct_context *ctx, const double *x, const size_t *shape, size_t order,
-                            const host_mode *md, size_t done, double **core) {
+                            const mct_host_mode *md, size_t done, double **core) {
     mct_status st = MCT_OK;
     size_t cs[MCT_MAX_ORDER], first = order, c = 1;
     double *cur = NULL, *nxt = NULL;
@@ -598,7 +347,7 @@ cleanup:
  * other modes cost passes over Y (K r3 entries) instead of over x (K T). */
 #define COMPRESS_DROP 1e-8
 static int compressible(const mct_hosvd *h, const mct_hosvd_options *o, size_t t,
-                        const host_mode *f) {
+                        const mct_host_mode *f) {
     if (!f->yn || !(h->sv[t][0] > 0)) return 0;
     if (f->r < f->j && !(h->sv[t][f->r] <= COMPRESS_DROP * h->sv[t][0])) return 0;
     size_t ys[MCT_MAX_ORDER];
@@ -626,7 +375,7 @@ static int needs_tmp(const size_t *shape, size_t order) {
 /* The other modes and the core on the compressed tensor y (h->shape with mode t at rank
  * md[t].r; see compressible); y becomes h->coords. tmp: NULL or at least y's size. */
 static mct_status compressed_modes(mct_context *ctx, double *y, size_t t,
-                                   const mct_hosvd_options *o, double *tmp, host_mode *md,
+                                   const mct_hosvd_options *o, double *tmp, mct_host_mode *md,
                                    mct_hosvd *h) {
     mct_status st = MCT_OK;
     size_t ys[MCT_MAX_ORDER], ny = 1;
@@ -657,7 +406,7 @@ cleanup:
 mct_status mct_hosvd_host(mct_context *ctx, const double *x, size_t n, const mct_hosvd_options *o,
                           mct_hosvd *h) {
     mct_status st = MCT_OK;
-    host_mode md[MCT_MAX_ORDER];
+    mct_host_mode md[MCT_MAX_ORDER];
     memset(md, 0, sizeof md);
     double *tmp = NULL, *y = NULL;
     size_t tall = h->order; /* at most one mode is tall (I > J) */

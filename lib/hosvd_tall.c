@@ -1,0 +1,255 @@
+/* hosvd_tall.c - the host route's tall mode (I > J, the T mode of a database): its factor
+ * from the J x J Gram H = X_(n)^T X_(n), refined to the SVD's accuracy (hosvd_host.c's
+ * header), in striped passes over X_(n) on the library's threads. */
+#include "hosvd_internal.h"
+
+#include <cblas.h>
+#include <float.h>
+#include <lapacke.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define SHORTCUT_MAX_ERROR 1e-12 /* a tall mode's U^T X from its eigenpairs up to this */
+
+/* The tall mode's passes over X_(n) = op(M) (I x J), a block of TALL_BLOCK rows at a time,
+ * in TALL_STRIPES fixed stripes of rows that run in parallel (mct_parallel: OpenBLAS at one
+ * thread inside), each stripe's sum kept apart and the stripes added in their order: the same
+ * bits whatever the thread count. Taken where the stripes' partial sums are small (J up to
+ * TALL_STRIPED_MAX: a database's T mode, J = M N); larger J are few passes of large dgemms,
+ * which OpenBLAS threads itself.
+ *   pass 0: H = X_(n)^T X_(n) (J x J, upper triangle);
+ *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B never whole;
+ *   pass 2: U = X_(n) V into u (I x r) and, with yn set, yn = U^T X_(n) (r x J). */
+#define TALL_BLOCK 512
+#define TALL_STRIPES 8
+#define TALL_STRIPED_MAX 256
+typedef struct {
+    mct_loop loop;
+    const double *m, *v;
+    size_t ldm, ldv, i, j, r;
+    int trans, pass, yn;
+    double *u, *part; /* part: TALL_STRIPES sums of psize doubles */
+    size_t psize;
+} tall_job;
+
+static void tall_worker(void *arg, unsigned tid) {
+    (void)tid;
+    tall_job *t = arg;
+    size_t r = t->r, j = t->j;
+    CBLAS_TRANSPOSE opx = t->trans ? CblasTrans : CblasNoTrans;
+    double *blk = t->pass == 1 ? malloc(TALL_BLOCK * r * sizeof(double)) : NULL;
+    if (t->pass == 1 && !blk) {
+        atomic_store(&t->loop.failed, 1);
+        return;
+    }
+    for (;;) {
+        size_t sidx = atomic_fetch_add(&t->loop.next, 1);
+        if (sidx >= TALL_STRIPES) break;
+        size_t s0 = t->i * sidx / TALL_STRIPES, s1 = t->i * (sidx + 1) / TALL_STRIPES;
+        double *sum = t->part + sidx * t->psize;
+        if (s0 == s1) memset(sum, 0, t->psize * sizeof(double));
+        for (size_t r0 = s0; r0 < s1; r0 += TALL_BLOCK) {
+            size_t nr = s1 - r0 < TALL_BLOCK ? s1 - r0 : TALL_BLOCK;
+            const double *xr = t->trans ? t->m + r0 : t->m + r0 * t->ldm;
+            double beta = r0 > s0 ? 1.0 : 0.0;
+            if (t->pass == 0) {
+                cblas_dsyrk(CblasRowMajor, CblasUpper, t->trans ? CblasNoTrans : CblasTrans, (int)j,
+                            (int)nr, 1.0, xr, (int)t->ldm, beta, sum, (int)j);
+            } else if (t->pass == 1) {
+                cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
+                            (int)t->ldm, t->v, (int)t->ldv, 0.0, blk, (int)r);
+                cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, blk,
+                            (int)r, beta, sum, (int)r);
+            } else {
+                double *ub = t->u + r0 * r;
+                cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
+                            (int)t->ldm, t->v, (int)t->ldv, 0.0, ub, (int)r);
+                if (t->yn)
+                    cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0, ub,
+                                (int)r, xr, (int)t->ldm, beta, sum, (int)j);
+            }
+        }
+    }
+    free(blk);
+}
+
+/* One striped pass (see tall_job) with the stripes' sums added into out (psize doubles);
+ * -1 when a malloc failed. */
+static int tall_pass(tall_job *t, double *out) {
+    t->part = t->psize ? malloc(TALL_STRIPES * t->psize * sizeof(double)) : NULL;
+    if (t->psize && !t->part) return -1;
+    atomic_store(&t->loop.next, 0);
+    atomic_store(&t->loop.failed, 0);
+    mct_parallel(mct_num_threads(TALL_STRIPES), tall_worker, t);
+    int failed = atomic_load(&t->loop.failed);
+    if (!failed && out) {
+        memcpy(out, t->part, t->psize * sizeof(double));
+        for (size_t sidx = 1; sidx < TALL_STRIPES; sidx++)
+            for (size_t e = 0; e < t->psize; e++) out[e] += t->part[sidx * t->psize + e];
+    }
+    free(t->part);
+    t->part = NULL;
+    return failed ? -1 : 0;
+}
+
+/* A tall mode (I > J) from H = X_(n)^T X_(n) into md (u, r, yn) and sv; refined unless force
+ * (then one Cholesky-QR step makes U orthonormal). *ok = 0 when it cannot be trusted.
+ * tmp: A I B doubles. */
+mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mode *md, double thr,
+                                 size_t want, int force, double *sv, double *tmp, int *ok) {
+    mct_status st = MCT_OK;
+    size_t a = md->a, i = md->i, b = md->b, j = md->j, r = 0;
+    double *h = malloc(j * j * sizeof(double)), *w = malloc(j * sizeof(double));
+    double *u = NULL, *yn = NULL, *km = NULL, *rot = NULL;
+    MCT_CHECK(!h || !w, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", j, j);
+    /* X_(n) = op(M): M^T when b == 1 (M = x, A x I), M when a == 1 (M = x, I x B), else the
+     * fibres F (J x I) transposed */
+    const double *m = x;
+    int trans = 1;
+    size_t ldm = i;
+    if (b != 1 && a == 1) {
+        trans = 0;
+        ldm = b;
+    } else if (b != 1) {
+        for (size_t p = 0; p < a; p++) mct_transpose(x + p * i * b, i, b, tmp + p * b * i);
+        m = tmp;
+    }
+    int striped = j <= TALL_STRIPED_MAX;
+    tall_job tj = {{0, 0}, m, NULL, ldm, 0, i, j, 0, trans, 0, 0, NULL, NULL, j * j};
+    if (striped) {
+        MCT_CHECK(tall_pass(&tj, h), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+    } else {
+        cblas_dsyrk(CblasRowMajor, CblasUpper, trans ? CblasNoTrans : CblasTrans, (int)j, (int)i,
+                    1.0, m, (int)ldm, 0.0, h, (int)j);
+    }
+    mct_hosvd_mirror_upper(h, j);
+    MCT_TRY(mct_syev_desc(ctx, h, j, w));
+    for (size_t c = 0; c < j; c++) sv[c] = w[c] > 0 ? sqrt(w[c]) : 0.0;
+    if (force) {
+        while (r < j && sv[r] > thr * sv[0]) r++;
+        if (want) r = want;
+        *ok = r > 0 && sv[r - 1] > 0;
+    } else {
+        *ok = mct_hosvd_gram_trusted(w, j, i, want, thr, &r);
+    }
+    if (!*ok) goto cleanup;
+    u = malloc(i * r * sizeof(double));
+    yn = malloc(r * j * sizeof(double));
+    km = malloc(r * r * sizeof(double));
+    rot = malloc(r * r * sizeof(double));
+    MCT_CHECK(!u || !yn || !km || !rot, MCT_ERR_NOMEM,
+              "mct_hosvd_compute: malloc(%zu x %zu) failed", i, r);
+    /* op(X_(n)) rows r0.. start at xrow(r0): columns of M (trans) or its rows */
+#define XROW(r0) (trans ? m + (r0) : m + (r0)*ldm)
+    CBLAS_TRANSPOSE opx = trans ? CblasTrans : CblasNoTrans;
+    if (force || sv[0] <= MCT_HOSVD_REFINE_SPREAD * sv[r - 1]) {
+        /* B = X_(n) V_r into u; U = B L^-1/2, then U^T U = R^T R, U <- U R^-1,
+         * yn = R^-T L^1/2 V_r^T */
+        cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)i, (int)r, (int)j, 1.0, m, (int)ldm, h,
+                    (int)j, 0.0, u, (int)r);
+        for (size_t row = 0; row < i; row++)
+            for (size_t c = 0; c < r; c++) u[row * r + c] /= sv[c];
+        /* U's columns are orthogonal to about eps (sigma_1 / sigma_r)^2 sqrt(J): the
+         * Cholesky-QR step only where that shows (R = I otherwise) */
+        double spread = sv[0] / sv[r - 1];
+        int step = spread * spread * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
+        if (step) {
+            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)i, 1.0, u, (int)r, 0.0,
+                        km, (int)r);
+            if (!(*ok =
+                      LAPACKE_dpotrf(LAPACK_ROW_MAJOR, 'U', (lapack_int)r, km, (lapack_int)r) == 0))
+                goto cleanup;
+            for (size_t q = 1; q < r; q++)
+                for (size_t c = 0; c < q; c++) km[q * r + c] = 0.0;
+        }
+        if (step)
+            cblas_dtrsm(CblasRowMajor, CblasRight, CblasUpper, CblasNoTrans, CblasNonUnit, (int)i,
+                        (int)r, 1.0, km, (int)r, u, (int)r);
+        for (size_t c = 0; c < r; c++)
+            for (size_t e = 0; e < j; e++) yn[c * j + e] = sv[c] * h[e * j + c];
+        if (step)
+            cblas_dtrsm(CblasRowMajor, CblasLeft, CblasUpper, CblasTrans, CblasNonUnit, (int)r,
+                        (int)j, 1.0, km, (int)r, yn, (int)j);
+    } else {
+        /* K = B^T B with B = X_(n) V_r, U = B (I + A) S^-1 with S = diag(K)^1/2. Two passes
+         * over X_(n), a block of nb rows at a time (in cache), and B never whole: the first
+         * sums K over B's blocks, the second writes U = X_(n) (V_r (I + A) S^-1) and, where
+         * the eigenpairs' shortcut could show an error (yn_direct), sums yn = U^T X_(n). */
+        size_t nb = i < TALL_BLOCK ? i : TALL_BLOCK;
+        double *blk = malloc((nb * r + j * r) * sizeof(double)), *vm = blk + nb * r;
+        MCT_CHECK(!blk, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", nb, r);
+        tj.pass = 1;
+        tj.v = h;
+        tj.ldv = j;
+        tj.r = r;
+        tj.psize = r * r;
+        if (striped && tall_pass(&tj, km) != 0) {
+            free(blk);
+            MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+        }
+        for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
+            size_t nr = i - r0 < nb ? i - r0 : nb;
+            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
+                        (int)ldm, h, (int)j, 0.0, blk, (int)r);
+            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, blk, (int)r,
+                        r0 ? 1.0 : 0.0, km, (int)r);
+        }
+        mct_hosvd_mirror_upper(km, r);
+        if (!(*ok = mct_hosvd_first_order(km, r, r, rot))) {
+            free(blk);
+            goto cleanup;
+        }
+        for (size_t c = 0; c < r; c++) sv[c] = sqrt(km[c * r + c]);
+        for (size_t c = r; c < j; c++) sv[c] = fmin(sv[c], sv[r - 1]);
+        for (size_t q = 0; q < r; q++)
+            for (size_t c = 0; c < r; c++) rot[q * r + c] /= sv[c];
+        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)j, (int)r, (int)r, 1.0, h,
+                    (int)j, rot, (int)r, 0.0, vm, (int)r);
+        /* yn = U^T X_(n): S^-1 (I + A)^T L_r V_r^T from the eigenpairs, whose rows carry an
+         * error of about eps sqrt(J) sigma_1 / sigma_k relative to the direct product's;
+         * summed in the second pass where that could show (above 1e-12) */
+        int yn_direct = sv[0] / sv[r - 1] * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
+        tj.pass = 2;
+        tj.v = vm;
+        tj.ldv = r;
+        tj.u = u;
+        tj.yn = yn_direct;
+        tj.psize = yn_direct ? r * j : 0;
+        if (striped && tall_pass(&tj, yn_direct ? yn : NULL) != 0) {
+            free(blk);
+            MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+        }
+        for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
+            size_t nr = i - r0 < nb ? i - r0 : nb;
+            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
+                        (int)ldm, vm, (int)r, 0.0, u + r0 * r, (int)r);
+            if (yn_direct)
+                cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0,
+                            u + r0 * r, (int)r, XROW(r0), (int)ldm, r0 ? 1.0 : 0.0, yn, (int)j);
+        }
+        free(blk);
+        if (!yn_direct) {
+            double *lv = malloc(r * j * sizeof(double));
+            MCT_CHECK(!lv, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", r, j);
+            for (size_t c = 0; c < r; c++)
+                for (size_t e = 0; e < j; e++) lv[c * j + e] = w[c] * h[e * j + c];
+            cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)r, (int)j, (int)r, 1.0, rot,
+                        (int)r, lv, (int)j, 0.0, yn, (int)j);
+            free(lv);
+        }
+    }
+#undef XROW
+    md->u = u;
+    md->yn = yn;
+    md->r = r;
+    u = yn = NULL;
+cleanup:
+    free(h);
+    free(w);
+    free(u);
+    free(yn);
+    free(km);
+    free(rot);
+    return st;
+}
