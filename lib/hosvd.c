@@ -174,6 +174,18 @@ cleanup:
  * the singular values and the core are scaled back. */
 #define MCT_SCALE_FREE 250
 
+/* the options' method and tol (NULL: the defaults, valid) */
+static mct_status check_options(mct_context *ctx, const mct_hosvd_options *o) {
+    mct_status st = MCT_OK;
+    if (!o) return MCT_OK;
+    MCT_CHECK(o->method < MCT_FACTOR_AUTO || o->method > MCT_FACTOR_SVD, MCT_ERR_INVALID_ARG,
+              "mct_hosvd_compute: unknown factor method %d", (int)o->method);
+    MCT_CHECK(!(o->tol >= 0 && o->tol < 1), MCT_ERR_INVALID_ARG,
+              "mct_hosvd_compute: tol %g is not in [0, 1)", o->tol);
+cleanup:
+    return st;
+}
+
 mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *shape, size_t order,
                              const mct_hosvd_options *opts, mct_hosvd **out) {
     if (!ctx) return MCT_ERR_INVALID_ARG;
@@ -185,6 +197,7 @@ mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *sh
     *out = NULL;
     MCT_CHECK(!x, MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x is NULL");
     MCT_TRY(mct_check_shape(ctx, shape, order, &n, "mct_hosvd_compute"));
+    MCT_TRY(check_options(ctx, opts));
     for (size_t e = 0; e < n; e++) {
         double v = fabs(x[e]);
         MCT_CHECK(!(v <= DBL_MAX), MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x[%zu] is not finite",
@@ -207,10 +220,8 @@ mct_status mct_hosvd_compute_checked(mct_context *ctx, const double *x, const si
     mct_hosvd_options o = opts ? *opts : mct_hosvd_options_default();
     *out = NULL;
     MCT_TRY(mct_check_shape(ctx, shape, order, &n, "mct_hosvd_compute"));
-    MCT_CHECK(o.method < MCT_FACTOR_AUTO || o.method > MCT_FACTOR_SVD, MCT_ERR_INVALID_ARG,
-              "mct_hosvd_compute: unknown factor method %d", (int)o.method);
-    MCT_CHECK(!(o.tol >= 0 && o.tol < 1), MCT_ERR_INVALID_ARG,
-              "mct_hosvd_compute: tol %g is not in [0, 1)", o.tol);
+    MCT_TRY(check_options(ctx, &o));
+    MCT_CHECK(!(amax <= DBL_MAX), MCT_ERR_INVALID_ARG, "mct_hosvd_compute: max |x| = %g", amax);
     if (amax > 0) frexp(amax, &e2);
     if (e2 < -MCT_SCALE_FREE || e2 > MCT_SCALE_FREE) {
         scaled = malloc(n * sizeof(double));

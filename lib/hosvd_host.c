@@ -92,26 +92,32 @@ int mct_hosvd_first_order(const double *K, size_t n, size_t r, double *a) {
     return 1;
 }
 
-/* Flip columns of u (m x k) so that each one's entry of largest magnitude is positive (first
- * on ties, as mct_sign_largest_positive); sign[c] = the factor applied to column c; val
- * holds k entries of scratch. */
+/* Each column's entry of largest magnitude over the rows of u (m x k, m >= 1), first on
+ * ties: mag[c] its magnitude, val[c] the entry, continued from mag and val where `more` (a
+ * later block of rows), else started at row 0. One pass, row by row, without an index: a
+ * blend for the entry and compares free to be selects, a form GCC vectorizes. */
 MCT_NO_TRAPPING_MATH
-static void sign_columns(double *restrict u, size_t m, size_t k, double *restrict sign,
-                         double *restrict val) {
-    /* one pass, row by row: each column's largest magnitude so far in sign[] and its entry
-     * in val[] (no index, a blend for the entry, compares free to be selects: in this form
-     * GCC vectorizes the loop) */
-    for (size_t c = 0; c < k; c++) {
-        sign[c] = fabs(u[c]);
+void mct_hosvd_column_peaks(const double *restrict u, size_t m, size_t k, int more,
+                            double *restrict mag, double *restrict val) {
+    for (size_t c = 0; c < k && !more; c++) {
+        mag[c] = fabs(u[c]);
         val[c] = u[c];
     }
-    for (size_t r = 1; r < m; r++)
+    for (size_t r = more ? 0 : 1; r < m; r++)
         for (size_t c = 0; c < k; c++) {
-            double x = u[r * k + c], v = x < 0 ? -x : x, s = sign[c];
+            double x = u[r * k + c], v = x < 0 ? -x : x, s = mag[c];
             double mk = v > s ? 1.0 : 0.0; /* a blend, exact: u is finite */
             val[c] = mk * x + (1.0 - mk) * val[c];
-            sign[c] = v > s ? v : s;
+            mag[c] = v > s ? v : s;
         }
+}
+
+/* Flip columns of u (m x k) so that each one's entry of largest magnitude is positive (first
+ * on ties, as mct_sign_largest_positive); that entry is val[c] where peak (from
+ * mct_hosvd_column_peaks), else found here; sign[c] = the factor applied to column c; val
+ * holds k entries of scratch where not peak. */
+static void sign_columns(double *u, size_t m, size_t k, int peak, double *sign, double *val) {
+    if (!peak) mct_hosvd_column_peaks(u, m, k, 0, sign, val);
     int flip = 0;
     for (size_t c = 0; c < k; c++) {
         sign[c] = val[c] < 0 ? -1.0 : 1.0;
@@ -245,7 +251,7 @@ static mct_status host_factor(mct_context *ctx, const double *x, const size_t *s
     int ok = 0, force = o->method == MCT_FACTOR_GRAM;
     double svd_thr = o->tol > 0 ? o->tol : (double)(i > jt ? i : jt) * DBL_EPSILON;
     double thr = force ? (o->tol > 0 ? o->tol : sqrt((double)i * DBL_EPSILON)) : svd_thr;
-    *md = (mct_host_mode){a, i, b, j, 0, NULL, NULL};
+    *md = (mct_host_mode){a, i, b, j, 0, NULL, NULL, NULL};
     MCT_CHECK(want > k, MCT_ERR_RANK,
               "mct_hosvd_compute: rank[%zu] = %zu but the mode-%zu unfolding is %zu x %zu "
               "(at most %zu)",
@@ -274,7 +280,7 @@ static mct_status host_factor(mct_context *ctx, const double *x, const size_t *s
     sign = malloc(md->r * sizeof(double));
     best = malloc(md->r * sizeof(double));
     MCT_CHECK(!sign || !best, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-    sign_columns(md->u, i, md->r, sign, best);
+    sign_columns(md->u, i, md->r, md->peak != NULL, sign, md->peak ? md->peak : best);
     if (md->yn)
         for (size_t c = 0; c < md->r; c++)
             if (sign[c] < 0)
@@ -348,7 +354,7 @@ cleanup:
 #define COMPRESS_DROP 1e-8
 static int compressible(const mct_hosvd *h, const mct_hosvd_options *o, size_t t,
                         const mct_host_mode *f) {
-    if (!f->yn || !(h->sv[t][0] > 0)) return 0;
+    if (h->order < 2 || !f->yn || !(h->sv[t][0] > 0)) return 0; /* order 1: nothing to gain */
     if (f->r < f->j && !(h->sv[t][f->r] <= COMPRESS_DROP * h->sv[t][0])) return 0;
     size_t ys[MCT_MAX_ORDER];
     memcpy(ys, h->shape, h->order * sizeof(size_t));
@@ -450,6 +456,7 @@ cleanup:
     for (size_t m = 0; m < MCT_MAX_ORDER; m++) {
         free(md[m].u);
         free(md[m].yn);
+        free(md[m].peak);
     }
     free(y);
     free(tmp);

@@ -37,6 +37,7 @@ mct_status mct_hosvd_host(mct_context *ctx, const double *x, size_t n, const mct
 typedef struct {
     size_t a, i, b, j, r;
     double *u, *yn;
+    double *peak; /* r: each column's entry of largest magnitude, where the factor found it */
 } mct_host_mode;
 
 /* g (n x n): the lower triangle from the upper */
@@ -48,6 +49,10 @@ int mct_hosvd_gram_trusted(const double *w, size_t n, size_t len, size_t want, d
 /* The first-order rotation of the nearly diagonal symmetric K (n x n) for its first r
  * columns into a (n x r); 0 where it does not apply. */
 int mct_hosvd_first_order(const double *K, size_t n, size_t r, double *a);
+/* Each column's entry of largest magnitude over the rows of u (m x k): mag and val, continued
+ * from their values where more (hosvd_host.c). */
+void mct_hosvd_column_peaks(const double *u, size_t m, size_t k, int more, double *mag,
+                            double *val);
 /* A tall mode (I > J) from H = X_(n)^T X_(n) into md (u, r, yn) and sv (hosvd_tall.c). */
 mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mode *md, double thr,
                                  size_t want, int force, double *sv, double *tmp, int *ok);

@@ -31,6 +31,9 @@ typedef struct {
     int trans, pass, yn;
     double *u, *part; /* part: TALL_STRIPES sums of psize doubles */
     size_t psize;
+    double *peaks;     /* pass 2, where not NULL: TALL_STRIPES x 2 r, each stripe's column peaks
+                        * of U (magnitude -1: an empty stripe), then its entries */
+    const double *rot; /* pass 2 with rot: U = (X_(n) V) rot, X_(n) V as in pass 1 */
 } tall_job;
 
 static void tall_worker(void *arg, unsigned tid) {
@@ -38,8 +41,9 @@ static void tall_worker(void *arg, unsigned tid) {
     tall_job *t = arg;
     size_t r = t->r, j = t->j;
     CBLAS_TRANSPOSE opx = t->trans ? CblasTrans : CblasNoTrans;
-    double *blk = t->pass == 1 ? malloc(TALL_BLOCK * r * sizeof(double)) : NULL;
-    if (t->pass == 1 && !blk) {
+    int need_blk = t->pass == 1 || (t->pass == 2 && t->rot);
+    double *blk = need_blk ? malloc(TALL_BLOCK * r * sizeof(double)) : NULL;
+    if (need_blk && !blk) {
         atomic_store(&t->loop.failed, 1);
         return;
     }
@@ -48,7 +52,9 @@ static void tall_worker(void *arg, unsigned tid) {
         if (sidx >= TALL_STRIPES) break;
         size_t s0 = t->i * sidx / TALL_STRIPES, s1 = t->i * (sidx + 1) / TALL_STRIPES;
         double *sum = t->part + sidx * t->psize;
-        if (s0 == s1) memset(sum, 0, t->psize * sizeof(double));
+        double *mag = t->peaks ? t->peaks + sidx * 2 * r : NULL, *val = mag ? mag + r : NULL;
+        if (s0 == s1 && t->psize) memset(sum, 0, t->psize * sizeof(double));
+        for (size_t c = 0; mag && s0 == s1 && c < r; c++) mag[c] = -1.0;
         for (size_t r0 = s0; r0 < s1; r0 += TALL_BLOCK) {
             size_t nr = s1 - r0 < TALL_BLOCK ? s1 - r0 : TALL_BLOCK;
             const double *xr = t->trans ? t->m + r0 : t->m + r0 * t->ldm;
@@ -64,10 +70,14 @@ static void tall_worker(void *arg, unsigned tid) {
             } else {
                 double *ub = t->u + r0 * r;
                 cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
-                            (int)t->ldm, t->v, (int)t->ldv, 0.0, ub, (int)r);
+                            (int)t->ldm, t->v, (int)t->ldv, 0.0, t->rot ? blk : ub, (int)r);
+                if (t->rot)
+                    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)nr, (int)r, (int)r,
+                                1.0, blk, (int)r, t->rot, (int)r, 0.0, ub, (int)r);
                 if (t->yn)
                     cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0, ub,
                                 (int)r, xr, (int)t->ldm, beta, sum, (int)j);
+                if (mag) mct_hosvd_column_peaks(ub, nr, r, r0 > s0, mag, val);
             }
         }
     }
@@ -75,10 +85,17 @@ static void tall_worker(void *arg, unsigned tid) {
 }
 
 /* One striped pass (see tall_job) with the stripes' sums added into out (psize doubles);
- * -1 when a malloc failed. */
-static int tall_pass(tall_job *t, double *out) {
+ * pass 2 with peak not NULL: U's column peaks (r entries, mct_hosvd_column_peaks over all
+ * rows, first on ties: the stripes in order) into peak. -1 when a malloc failed. */
+static int tall_pass(tall_job *t, double *out, double *peak) {
     t->part = t->psize ? malloc(TALL_STRIPES * t->psize * sizeof(double)) : NULL;
-    if (t->psize && !t->part) return -1;
+    t->peaks = peak ? malloc(TALL_STRIPES * 2 * t->r * sizeof(double)) : NULL;
+    if ((t->psize && !t->part) || (peak && !t->peaks)) {
+        free(t->part);
+        free(t->peaks);
+        t->part = t->peaks = NULL;
+        return -1;
+    }
     atomic_store(&t->loop.next, 0);
     atomic_store(&t->loop.failed, 0);
     mct_parallel(mct_num_threads(TALL_STRIPES), tall_worker, t);
@@ -88,8 +105,22 @@ static int tall_pass(tall_job *t, double *out) {
         for (size_t sidx = 1; sidx < TALL_STRIPES; sidx++)
             for (size_t e = 0; e < t->psize; e++) out[e] += t->part[sidx * t->psize + e];
     }
+    if (!failed && peak) {
+        size_t r = t->r;
+        for (size_t c = 0; c < r; c++) {
+            double best = -1.0;
+            for (size_t sidx = 0; sidx < TALL_STRIPES; sidx++) {
+                const double *mag = t->peaks + sidx * 2 * r;
+                if (mag[c] > best) {
+                    best = mag[c];
+                    peak[c] = mag[r + c];
+                }
+            }
+        }
+    }
     free(t->part);
-    t->part = NULL;
+    free(t->peaks);
+    t->part = t->peaks = NULL;
     return failed ? -1 : 0;
 }
 
@@ -101,7 +132,7 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
     mct_status st = MCT_OK;
     size_t a = md->a, i = md->i, b = md->b, j = md->j, r = 0;
     double *h = malloc(j * j * sizeof(double)), *w = malloc(j * sizeof(double));
-    double *u = NULL, *yn = NULL, *km = NULL, *rot = NULL;
+    double *u = NULL, *yn = NULL, *km = NULL, *rot = NULL, *peak = NULL;
     MCT_CHECK(!h || !w, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", j, j);
     /* X_(n) = op(M): M^T when b == 1 (M = x, A x I), M when a == 1 (M = x, I x B), else the
      * fibres F (J x I) transposed */
@@ -116,9 +147,9 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
         m = tmp;
     }
     int striped = j <= TALL_STRIPED_MAX;
-    tall_job tj = {{0, 0}, m, NULL, ldm, 0, i, j, 0, trans, 0, 0, NULL, NULL, j * j};
+    tall_job tj = {{0, 0}, m, NULL, ldm, 0, i, j, 0, trans, 0, 0, NULL, NULL, j * j, NULL, NULL};
     if (striped) {
-        MCT_CHECK(tall_pass(&tj, h), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+        MCT_CHECK(tall_pass(&tj, h, NULL), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
     } else {
         cblas_dsyrk(CblasRowMajor, CblasUpper, trans ? CblasNoTrans : CblasTrans, (int)j, (int)i,
                     1.0, m, (int)ldm, 0.0, h, (int)j);
@@ -144,12 +175,32 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
 #define XROW(r0) (trans ? m + (r0) : m + (r0)*ldm)
     CBLAS_TRANSPOSE opx = trans ? CblasTrans : CblasNoTrans;
     if (force || sv[0] <= MCT_HOSVD_REFINE_SPREAD * sv[r - 1]) {
-        /* B = X_(n) V_r into u; U = B L^-1/2, then U^T U = R^T R, U <- U R^-1,
-         * yn = R^-T L^1/2 V_r^T */
-        cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)i, (int)r, (int)j, 1.0, m, (int)ldm, h,
-                    (int)j, 0.0, u, (int)r);
-        for (size_t row = 0; row < i; row++)
-            for (size_t c = 0; c < r; c++) u[row * r + c] /= sv[c];
+        /* U = X_(n) V_r L^-1/2 (striped: V_r L^-1/2 first, then pass 2), then U^T U = R^T R,
+         * U <- U R^-1, yn = R^-T L^1/2 V_r^T */
+        if (striped) {
+            double *vs = malloc(j * r * sizeof(double));
+            MCT_CHECK(!vs, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", j, r);
+            for (size_t e = 0; e < j; e++)
+                for (size_t c = 0; c < r; c++) vs[e * r + c] = h[e * j + c] / sv[c];
+            tj.pass = 2;
+            tj.v = vs;
+            tj.ldv = r;
+            tj.r = r;
+            tj.u = u;
+            tj.yn = 0;
+            tj.psize = 0;
+            double sp = sv[0] / sv[r - 1]; /* U's peaks hold unless the Cholesky step below */
+            int keep = !(sp * sp * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR);
+            peak = keep ? malloc(r * sizeof(double)) : NULL;
+            int bad = (keep && !peak) || tall_pass(&tj, NULL, peak);
+            free(vs);
+            MCT_CHECK(bad, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+        } else {
+            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)i, (int)r, (int)j, 1.0, m, (int)ldm,
+                        h, (int)j, 0.0, u, (int)r);
+            for (size_t row = 0; row < i; row++)
+                for (size_t c = 0; c < r; c++) u[row * r + c] /= sv[c];
+        }
         /* U's columns are orthogonal to about eps (sigma_1 / sigma_r)^2 sqrt(J): the
          * Cholesky-QR step only where that shows (R = I otherwise) */
         double spread = sv[0] / sv[r - 1];
@@ -174,17 +225,19 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
     } else {
         /* K = B^T B with B = X_(n) V_r, U = B (I + A) S^-1 with S = diag(K)^1/2. Two passes
          * over X_(n), a block of nb rows at a time (in cache), and B never whole: the first
-         * sums K over B's blocks, the second writes U = X_(n) (V_r (I + A) S^-1) and, where
-         * the eigenpairs' shortcut could show an error (yn_direct), sums yn = U^T X_(n). */
+         * sums K over B's blocks, the second forms B's blocks again by the same products and writes
+         * U = B (I + A) S^-1 (not X_(n) (V_r (I + A) S^-1): the rotation is fitted to B's rounding,
+         * so U stays orthonormal to working precision) and, where the eigenpairs' shortcut could
+         * show an error (yn_direct), sums yn = U^T X_(n). */
         size_t nb = i < TALL_BLOCK ? i : TALL_BLOCK;
-        double *blk = malloc((nb * r + j * r) * sizeof(double)), *vm = blk + nb * r;
+        double *blk = malloc(nb * r * sizeof(double));
         MCT_CHECK(!blk, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", nb, r);
         tj.pass = 1;
         tj.v = h;
         tj.ldv = j;
         tj.r = r;
         tj.psize = r * r;
-        if (striped && tall_pass(&tj, km) != 0) {
+        if (striped && tall_pass(&tj, km, NULL) != 0) {
             free(blk);
             MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
         }
@@ -204,26 +257,28 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
         for (size_t c = r; c < j; c++) sv[c] = fmin(sv[c], sv[r - 1]);
         for (size_t q = 0; q < r; q++)
             for (size_t c = 0; c < r; c++) rot[q * r + c] /= sv[c];
-        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)j, (int)r, (int)r, 1.0, h,
-                    (int)j, rot, (int)r, 0.0, vm, (int)r);
         /* yn = U^T X_(n): S^-1 (I + A)^T L_r V_r^T from the eigenpairs, whose rows carry an
          * error of about eps sqrt(J) sigma_1 / sigma_k relative to the direct product's;
          * summed in the second pass where that could show (above 1e-12) */
         int yn_direct = sv[0] / sv[r - 1] * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
         tj.pass = 2;
-        tj.v = vm;
-        tj.ldv = r;
+        tj.v = h; /* B = X_(n) V_r again, the same products as pass 1's, then U = B rot */
+        tj.ldv = j;
+        tj.rot = rot;
         tj.u = u;
         tj.yn = yn_direct;
         tj.psize = yn_direct ? r * j : 0;
-        if (striped && tall_pass(&tj, yn_direct ? yn : NULL) != 0) {
+        peak = striped ? malloc(r * sizeof(double)) : NULL;
+        if (striped && (!peak || tall_pass(&tj, yn_direct ? yn : NULL, peak) != 0)) {
             free(blk);
             MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
         }
         for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
             size_t nr = i - r0 < nb ? i - r0 : nb;
             cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
-                        (int)ldm, vm, (int)r, 0.0, u + r0 * r, (int)r);
+                        (int)ldm, h, (int)j, 0.0, blk, (int)r);
+            cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)nr, (int)r, (int)r, 1.0,
+                        blk, (int)r, rot, (int)r, 0.0, u + r0 * r, (int)r);
             if (yn_direct)
                 cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0,
                             u + r0 * r, (int)r, XROW(r0), (int)ldm, r0 ? 1.0 : 0.0, yn, (int)j);
@@ -243,8 +298,10 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
     md->u = u;
     md->yn = yn;
     md->r = r;
-    u = yn = NULL;
+    md->peak = peak;
+    u = yn = peak = NULL;
 cleanup:
+    free(peak);
     free(h);
     free(w);
     free(u);

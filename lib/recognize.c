@@ -142,7 +142,8 @@ cleanup:
  * are bitwise those of no scaling. */
 static double magnitude_scale(double big) {
     if (big == 0 || (big >= 0x1p-200 && big <= 0x1p200)) return 1.0;
-    return ldexp(1.0, -ilogb(big));
+    int e = ilogb(big); /* a subnormal big: 2^-e is past DBL_MAX, 2^1022 brings it to [2^-52, 1) */
+    return ldexp(1.0, e < -1022 ? 1022 : -e);
 }
 
 mct_status mct_recognizer_create(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,

@@ -65,6 +65,15 @@ static void hosvd_errors(mct_context *ctx, const double *x, double *y) {
     o.tol = 0;
     o.method = (mct_factor_method)9;
     EXPECT(mct_hosvd_compute(ctx, x, shape, 3, &o, &h), MCT_ERR_INVALID_ARG);
+    { /* the options are named before the data: a bad method with a NaN in x */
+        double *xn = malloc(60 * sizeof(double));
+        memcpy(xn, x, 60 * sizeof(double));
+        xn[7] = NAN;
+        EXPECT(mct_hosvd_compute(ctx, xn, shape, 3, &o, &h), MCT_ERR_INVALID_ARG);
+        CHECK(strstr(mct_context_last_error(ctx), "unknown factor method 9") != NULL,
+              "options first: %s", mct_context_last_error(ctx));
+        free(xn);
+    }
     EXPECT(mct_hosvd_compute(ctx, NULL, shape, 3, NULL, &h), MCT_ERR_INVALID_ARG);
     EXPECT(mct_hosvd_compute(ctx, x, shape, 3, NULL, NULL), MCT_ERR_INVALID_ARG);
     EXPECT(mct_hosvd_compute(ctx, x, nine, 9, NULL, &h), MCT_ERR_INVALID_ARG);

@@ -193,6 +193,60 @@ static void compressed_route(mct_context *ctx) {
     }
 }
 
+/* The refined tall factor is orthonormal to working precision in each of its layouts (the
+ * T mode, a == 1, fibres copied), at a database-like spread sigma_1 / sigma_r ~ 100 x the
+ * refinement's threshold: its rotation fitted to B = X V must be applied to that same B (a
+ * second product X (V rot) gave 3e-14). Sums in long double. */
+static void tall_orthonormal(mct_context *ctx) {
+    const size_t shapes[3][3] = {{10, 3, 3000}, {2000, 3, 10}, {3, 2000, 10}}, tall[3] = {2, 0, 1};
+    for (int c = 0; c < 3; c++) {
+        const size_t *sh = shapes[c];
+        size_t n = prod(sh, 3), I = sh[tall[c]], K = n / I, b = 1;
+        for (size_t m = tall[c] + 1; m < 3; m++) b *= sh[m];
+        double *g = rand_array(K * K), *v = rand_array(K * I), *x = calloc(n, sizeof(double));
+        for (size_t l = 0; l < n; l++) {
+            size_t q = (l / b) % I, k = (l / (b * I)) * b + l % b;
+            for (size_t e = 0; e < K; e++)
+                x[l] += g[k * K + e] * pow(10.0, -2.0 * (double)e / (double)K) * v[e * I + q];
+        }
+        mct_hosvd *h = NULL;
+        CHECK_OK(ctx, mct_hosvd_compute(ctx, x, sh, 3, NULL, &h));
+        size_t r[3] = {0};
+        if (h) mct_hosvd_ranks(h, r);
+        size_t rk = r[tall[c]];
+        double *u = malloc(I * (rk ? rk : 1) * sizeof(double)), worst = 0;
+        if (h) mct_hosvd_factor(h, tall[c], u);
+        for (size_t a = 0; h && a < rk; a++)
+            for (size_t e = 0; e < rk; e++) {
+                long double sum = 0;
+                for (size_t i = 0; i < I; i++) sum += (long double)u[i * rk + a] * u[i * rk + e];
+                worst = fmax(worst, fabs((double)(sum - (a == e))));
+            }
+        CHECK(h && rk == K && worst < 5e-15, "tall factor %d (rank %zu): |U^T U - I| = %.2e", c, rk,
+              worst);
+        mct_hosvd_destroy(h);
+        free(g);
+        free(v);
+        free(x);
+        free(u);
+    }
+}
+
+/* An order-1 tensor (a vector: its one mode is tall) and an order-2 one: core +-|x| */
+static void low_orders(mct_context *ctx) {
+    double x[5] = {3, -4, 0, 0, 0}, z = 0, *y = rand_array(120);
+    const size_t s1[1] = {5}, s2[2] = {40, 3};
+    mct_hosvd *h = NULL;
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, x, s1, 1, NULL, &h));
+    if (h) mct_hosvd_core(h, &z);
+    CHECK(fabs(fabs(z) - 5) < 1e-14, "order 1: core %g, want +-5", z);
+    mct_hosvd_destroy(h);
+    h = NULL;
+    CHECK_OK(ctx, mct_hosvd_compute(ctx, y, s2, 2, NULL, &h));
+    mct_hosvd_destroy(h);
+    free(y);
+}
+
 /* truncation by rank and by tolerance on a tensor of known multilinear rank (2, 3, 2) */
 static void truncation(mct_context *ctx) {
     const size_t shape[3] = {7, 5, 40}, r0[3] = {2, 3, 2};
@@ -400,6 +454,8 @@ int main(void) {
         }
         routes_agree(ctx);
         compressed_route(ctx);
+        tall_orthonormal(ctx);
+        low_orders(ctx);
         truncation(ctx);
         scales(ctx);
     }

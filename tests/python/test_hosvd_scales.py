@@ -120,6 +120,19 @@ def test_a_query_beyond_the_databases_magnitude_is_refused():
     assert E[0, 0, 0] < 1e-10 and E[1, 1, 1] < 1e-10
 
 
+def test_a_subnormal_database_is_recognized_as_at_unit_scale():
+    # max |D| below 2^-1022: the power of two that brings it near 1 is 2^1022 at most (2^-ilogb
+    # would be infinite), and the HOSVD is given a finite magnitude
+    rng = np.random.default_rng(32)
+    D = rng.standard_normal((3, 3, 40))
+    Q = D[1, 2] + 0.1 * rng.standard_normal(40)
+    want = mct.recognition_scores(D, Q)
+    for scale in (1e-310, 1e-315):
+        E = mct.recognition_scores(D * scale, Q * scale)
+        assert np.argmin(E) == np.argmin(want) == 5
+        np.testing.assert_allclose(E, want, rtol=1e-6)
+
+
 @pytest.mark.parametrize(
     "method",
     ["paper", "multilinear", "nearest", "nearest-mean", "pca", "discriminant", "invariant"],
