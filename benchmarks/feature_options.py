@@ -28,6 +28,8 @@ OPTIONS = {
     "pyramid 2 (whole, halves)": {"pyramid": 2},
     "pyramid 3 (whole, halves, thirds)": {"pyramid": 3},
     "positions instead of quaternions": {"representation": "positions"},
+    "cycles whole (crop cyclic clips to whole periods)": {"cycles": "whole"},
+    "positions, cycles whole": {"representation": "positions", "cycles": "whole"},
 }
 METHODS = ("multilinear", "invariant", "discriminant")
 name = sys.argv[1]

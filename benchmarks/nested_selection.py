@@ -47,6 +47,10 @@ _EXTREMITIES = ("*hand", "*Hand*", "*fingers", "*thumb", "*toes", "Toes_*")
 OPTIONS = {
     "recognition/no-extremities": (
         {**GRID.features["recognition"][0], "exclude": _EXTREMITIES}, True),
+    # speed normalization: cyclic clips cropped to whole periods (features/cycles.py)
+    "recognition/cycles": ({**GRID.features["recognition"][0], "cycles": "whole"}, True),
+    "positions/stats+velocity/z/cycles": (
+        {**GRID.features["positions/stats+velocity/z"][0], "cycles": "whole"}, True),
 }
 
 
@@ -89,8 +93,8 @@ def main() -> None:
     p.add_argument("--rules", help="comma-separated selection rules (default: all)")
     p.add_argument("--subsets", help="semicolon-separated method lists: smaller grids to score")
     p.add_argument("--no-within", action="store_true", help="skip the nested runs per method")
-    p.add_argument("--option", choices=sorted(OPTIONS),
-                   help="add this feature option to the grid; rows with and without it")
+    p.add_argument("--option", choices=sorted(OPTIONS), action="append", default=[],
+                   help="add this feature option to the grid (repeatable); rows with and without")
     args = p.parse_args()
     if mt.corpus.data_root() is None:
         sys.exit("nested_selection: no real corpora (set MOCAPTENSOR_DATA); nothing to do")
@@ -99,8 +103,8 @@ def main() -> None:
         methods=args.methods.split(",") if args.methods else None,
     )
     if args.option:
-        grid = selection.Grid({**grid.features, args.option: OPTIONS[args.option]}, grid.methods,
-                              grid.rule)  # fmt: skip
+        grid = selection.Grid({**grid.features, **{o: OPTIONS[o] for o in args.option}},
+                              grid.methods, grid.rule)  # fmt: skip
     t = _clock()
     takes = named_takes(args.corpus)
     print(f"{args.corpus}: {len(takes)} takes of {len(set(takes.subjects))} subjects read "
@@ -110,10 +114,10 @@ def main() -> None:
     for kwargs, _ in grid.features.values():
         cache.vectors(FeatureSpec(**kwargs))
     print(f"featurized {len(grid.features)} settings ({_since(t)})")
-    if args.option:
+    for option in args.option:
         names = [n for n in cache.names(FeatureSpec(**grid.features["recognition"][0]))
-                 if n not in set(cache.names(FeatureSpec(**grid.features[args.option][0])))]
-        print(f"  {args.option} drops {len(names)} features: {sorted({n.split('.')[0] for n in names})}")
+                 if n not in set(cache.names(FeatureSpec(**grid.features[option][0])))]
+        print(f"  {option} drops {len(names)} features: {sorted({n.split('.')[0] for n in names})}")
     mt.MotionRecognizer(method="multilinear").fit(  # the OpenCL kernels, built once per process
         np.eye(4), [0, 1, 0, 1], subjects=[0, 0, 1, 1])  # fmt: skip
     S, L = takes.subjects, takes.labels
@@ -136,7 +140,8 @@ def main() -> None:
         print(f"  outer {fold.subject}: {fold.correct}/{fold.queries}, {fold.selection.describe()}")
     rules = args.rules.split(",") if args.rules else list(RULES)
     subsets = [("all methods", None)] + [
-        (f"without {args.option}", [c for c in grid.candidates() if c[0] != args.option])
+        (f"without {', '.join(args.option)}",
+         [c for c in grid.candidates() if c[0] not in args.option])
         for _ in ([1] if args.option else [])] + [
         (f"methods {ms}", [c for c in grid.candidates() if c[1] in ms.split(",")])
         for ms in (args.subsets.split(";") if args.subsets else [])

@@ -15,7 +15,9 @@ person x action x motion tensor. Steps, in order:
    and ``exclude`` (:mod:`fnmatch` patterns tested on the joint name and on ``"<joint>.<channel>"``).
 3. Angles in radians, unwrapped along time (:func:`numpy.unwrap`), each channel then moved by a
    multiple of 2 pi so that its mean lies in [-pi, pi].
-4. Linear resampling to ``n_frames`` on normalized time (first frame at 0, last at 1).
+4. Linear resampling to ``n_frames`` on normalized time (first frame at 0, last at 1); with
+   ``cycles="whole"`` a cyclic clip is first cropped to its largest whole number of periods
+   (:mod:`.cycles`: the autocorrelation's period), so the frames span whole cycles.
 5. Optional phase alignment (``phase``): for cyclic clips a circular shift by whole samples
    (``"harmonic"`` puts the first-harmonic phase of ``phase_channel`` at zero; ``"xcorr"``
    maximizes the cross-correlation with a reference feature matrix); for any clip ``"dtw"`` warps
@@ -44,7 +46,8 @@ The rooms of this subpackage, in the order of the steps: :mod:`.spec` (:class:`F
 :mod:`.heading` (step 1), :mod:`.channels` (step 2), :mod:`.extraction` (steps 3, 4, 6, 7 and
 :func:`features` itself), :mod:`.alignment` (step 5), :mod:`.rotations` (quaternions and rotation
 vectors), :mod:`.normalization` (:class:`FeatureNormalizer`), :mod:`.presets` (named settings) and
-:mod:`.inverse` (:func:`motion_from_features`, used by synthesis); :mod:`.mirror` mirrors
+:mod:`.inverse` (:func:`motion_from_features`, used by synthesis); :mod:`.cycles` crops
+cyclic clips to whole periods (step 4); :mod:`.mirror` mirrors
 position vectors (left and right swapped) to augment a training set.
 
 ``mocaptensor.features`` is this module, and it is also callable: ``mocaptensor.features(motion,

@@ -9,6 +9,7 @@ import numpy as np
 from ..mocap.motion import Motion, channel_kind, euler_to_matrix, rotation_about
 from .alignment import _phase_shift, _reference_matrix, _xcorr_shift, dtw_warp
 from .channels import _columns, naming_source
+from .cycles import whole_cycles
 from .heading import _remove_heading, _removed_heading, _rotation_columns, heading_joint
 from .rotations import _quaternion_sequence, _rotvec_sequence
 from .spec import _UP, VELOCITY_WEIGHT, FeatureSpec, _pyramid_segments
@@ -74,6 +75,11 @@ def _feature_matrix(motion: Motion, spec: FeatureSpec, reference: np.ndarray | N
         a = np.unwrap(data[:, is_angle], axis=0)
         a -= 2.0 * np.pi * np.round(a.mean(axis=0) / (2.0 * np.pi))
         data[:, is_angle] = a
+    duration = motion.duration
+    if spec.cycles == "whole":  # speed normalization: whole periods of a cyclic clip
+        kept = whole_cycles(data)
+        duration *= (kept.shape[0] - 1) / max(data.shape[0] - 1, 1)
+        data = kept
     matrix = _resample(data, spec.n_frames)
     shift = 0
     if spec.phase == "harmonic":
@@ -81,7 +87,7 @@ def _feature_matrix(motion: Motion, spec: FeatureSpec, reference: np.ndarray | N
     if spec.representation == "sincos":
         matrix = _sincos(matrix, is_angle)
     if spec.summary is not None:  # order-free: phase alignment would only add seams
-        return np.ascontiguousarray(_summary(matrix, spec, motion.duration))
+        return np.ascontiguousarray(_summary(matrix, spec, duration))
     if spec.phase == "xcorr":
         shift = _xcorr_shift(matrix, reference)
     matrix = np.roll(matrix, -shift, axis=0)

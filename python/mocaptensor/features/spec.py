@@ -11,6 +11,7 @@ __all__ = ["VELOCITY_WEIGHT", "FeatureSpec", "feature_rows"]
 _UP = {"x": 0, "y": 1, "z": 2}
 _REPRESENTATIONS = ("euler", "sincos", "rotvec", "quaternion", "positions")
 _SUMMARIES = (None, "stats", "stats+velocity")
+_CYCLES = (None, "whole")
 
 #: Weight of the RMS-velocity row of ``summary="stats+velocity"`` against the mean and standard
 #: deviation rows. Velocities per second run a few times larger than the spread of the values
@@ -68,6 +69,11 @@ class FeatureSpec:
         keeps some of the order of events (``1 + 2 + ... + pyramid`` blocks of 2 or 3 rows).
         Needs ``n_frames >= 2 * pyramid``; without a ``summary`` it changes nothing (so that
         ``replace(spec, summary=None)`` gives the trajectory a pyramid is summarized from).
+    cycles : {None, "whole"}
+        Speed normalization by cycle [None]: ``"whole"`` crops a cyclic clip (a clear peak of
+        its channels' autocorrelation) to the largest whole number of its periods, at least
+        one, before the resampling to ``n_frames``, so that ``n_frames`` always spans whole
+        cycles; a clip that is not cyclic is left as it is (:mod:`.cycles`).
     """
 
     n_frames: int = 64
@@ -83,6 +89,7 @@ class FeatureSpec:
     dtw_band: float | None = 0.2
     summary: str | None = None
     pyramid: int = 1
+    cycles: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_frames, (int, np.integer)) or self.n_frames < 2:
@@ -113,6 +120,8 @@ class FeatureSpec:
             raise ValueError(
                 f"pyramid={self.pyramid} needs n_frames >= {2 * self.pyramid}, got {self.n_frames}"
             )
+        if self.cycles not in _CYCLES:
+            raise ValueError(f"cycles must be None or 'whole', got {self.cycles!r}")
         if self.phase == "harmonic" and not self.phase_channel:
             raise ValueError("phase='harmonic' needs phase_channel")
         for name in ("include", "exclude"):

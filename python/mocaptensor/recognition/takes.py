@@ -190,6 +190,8 @@ class FeatureCache:
         summary = getattr(extraction, "_summary", None)  # the summary of resampled frames
         if summary is None:  # renamed: every setting is featurized directly
             return None
+        if spec.cycles is not None:  # its frames span the cropped clip, not the take's duration
+            return None
         trajectory = dataclasses.replace(spec, summary=None, phase=None)
         first = feature_matrix(self.motions[0], spec)
         try:
