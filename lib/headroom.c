@@ -31,8 +31,8 @@
 #include <sys/mman.h>
 
 static pthread_mutex_t room_lock = PTHREAD_MUTEX_INITIALIZER;
-static unsigned buffers_known; /* the most threads inside OpenBLAS at once so far (room_lock) */
-static unsigned threads_busy;  /* threads inside a counted region now (room_lock) */
+static unsigned buffers_known;   /* the most threads inside OpenBLAS at once so far (room_lock) */
+static unsigned threads_busy;    /* threads inside a counted region now (room_lock) */
 static _Thread_local int inside; /* this thread is counted already (a region or a loop worker) */
 
 /* 1 when `buffers` more buffers and the stacks and arenas of `threads` new threads can be
@@ -56,26 +56,29 @@ static void take_buffer_now(void) {
     enum { LEN = 4096 };
     double *a = calloc(2 * LEN + 1, sizeof(double));
     if (!a) return;
-    cblas_dgemv(CblasRowMajor, CblasNoTrans, 1, LEN, 1.0, a, LEN, a + LEN, 1, 0.0, a + 2 * LEN,
-                1);
+    cblas_dgemv(CblasRowMajor, CblasNoTrans, 1, LEN, 1.0, a, LEN, a + LEN, 1, 0.0, a + 2 * LEN, 1);
     free(a);
 }
 
 mct_blas_region mct_blas_enter(unsigned threads) {
-    mct_blas_region r = {threads, 0};
-    if (inside || threads == 0) return r; /* counted by the region around it */
+    mct_blas_region r = {threads, 0, 0};
+    /* a thread inside a region is counted by it: a region of its own adds only the other
+     * threads (a loop started from inside, e.g. the HOSVD's striped passes) */
+    unsigned self = inside ? 1 : 0;
+    if (threads <= self) return r;
     pthread_mutex_lock(&room_lock);
-    int grows = threads_busy + threads > buffers_known;
+    int grows = threads_busy + threads - self > buffers_known;
     /* the caller is one of the threads: only the others are new (stack, arena) */
-    while (r.granted > 0 && threads_busy + r.granted > buffers_known &&
-           !can_map(threads_busy + r.granted - buffers_known, r.granted - 1))
+    while (r.granted > self && threads_busy + r.granted - self > buffers_known &&
+           !can_map(threads_busy + r.granted - self - buffers_known, r.granted - 1))
         r.granted--;
-    if (grows && r.granted > 0) take_buffer_now(); /* this thread's, at least, exists now */
-    threads_busy += r.granted;
+    if (grows && r.granted > 0 && !self) take_buffer_now(); /* this thread's exists now */
+    r.counted = r.granted - self;
+    threads_busy += r.counted;
     if (threads_busy > buffers_known) buffers_known = threads_busy;
     pthread_mutex_unlock(&room_lock);
-    r.counted = r.granted;
-    inside = r.counted > 0;
+    r.owns = !self && r.counted > 0;
+    if (r.owns) inside = 1;
     return r;
 }
 
@@ -84,7 +87,7 @@ void mct_blas_leave(mct_blas_region r) {
     pthread_mutex_lock(&room_lock);
     threads_busy -= r.counted;
     pthread_mutex_unlock(&room_lock);
-    inside = 0;
+    if (r.owns) inside = 0;
 }
 
 void mct_blas_worker(int on) { inside = on; }

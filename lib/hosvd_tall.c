@@ -20,7 +20,9 @@
  * which OpenBLAS threads itself.
  *   pass 0: H = X_(n)^T X_(n) (J x J, upper triangle);
  *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B never whole;
- *   pass 2: U = X_(n) V into u (I x r) and, with yn set, yn = U^T X_(n) (r x J). */
+ *   pass 2: U = X_(n) V into u (I x r), or (X_(n) V) rot with rot set (B as in pass 1, then
+ *           the rotation fitted to it); with yn set, also yn = U^T X_(n) (r x J); with peaks,
+ *           U's column peaks for the sign convention. */
 #define TALL_BLOCK 512
 #define TALL_STRIPES 8
 #define TALL_STRIPED_MAX 256

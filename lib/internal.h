@@ -255,10 +255,11 @@ void mct_parallel(unsigned nthreads, void (*fn)(void *arg, unsigned tid), void *
 #define MCT_THREAD_STACK_BYTES (((size_t)8 << 20) + ((size_t)128 << 20))
 /* A region of code in which `granted` threads call OpenBLAS at once. mct_blas_enter(threads)
  * grants as many of `threads` as the address space has room for (0: not even one); a thread
- * already inside a region (or a loop's worker) is granted all without a check. Every enter is
- * paired with mct_blas_leave. */
+ * already inside a region (or a loop's worker) counts as one granted, and only the others are
+ * checked (at least the caller is granted). Every enter is paired with mct_blas_leave. */
 typedef struct {
-    unsigned granted, counted;
+    unsigned granted, counted; /* counted: the threads this region added to the count */
+    int owns;                  /* this region marked its thread as inside */
 } mct_blas_region;
 mct_blas_region mct_blas_enter(unsigned threads);
 void mct_blas_leave(mct_blas_region r);

@@ -15,7 +15,7 @@ mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, d
     size_t k = m < n ? m : n;
     double *vt_own = NULL, *copy = NULL, *superb = NULL;
     mct_status st = MCT_OK;
-    mct_blas_region region = {1, 0}; /* not entered yet */
+    mct_blas_region region = {1, 0, 0}; /* not entered yet */
     if (!vt) {
         vt_own = malloc(k * n * sizeof(double));
         MCT_CHECK(!vt_own, MCT_ERR_NOMEM, "mct_svd: malloc(%zu x %zu) failed", k, n);

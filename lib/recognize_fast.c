@@ -84,7 +84,7 @@ static mct_status downdate_setup(mct_recognizer *r) {
     mct_context *ctx = r->ctx;
     mct_status st = MCT_OK;
     size_t K = r->k, r3 = r->r[2], ucols = r3 < K ? K : r3, ubytes;
-    mct_blas_region region = {0, 0};
+    mct_blas_region region = {0, 0, 0};
     double *a = NULL, *u = NULL, *vt = NULL, *superb = NULL;
     MCT_CHECK(mct_bytes_overflow(K, ucols, sizeof(double), &ubytes), MCT_ERR_OVERFLOW,
               "mct_recognizer_create: the fast path's %zu x %zu left vectors overflow", K, ucols);

@@ -157,12 +157,15 @@ def check_bytes(what: str, needed: int, detail: str = "") -> None:
 def recognition_bytes(m: int, n: int, t: int) -> int:
     """Upper estimate of a recognizer over a database of shape (m, n, t), bytes.
 
-    The database and its copies (the caller's, the library's, the device's, the unfoldings of
-    the HOSVD: 6 M N T doubles), the T-mode basis and coordinates (2 M N T at most) and the
-    fast path's K x K matrices (4 K^2, K = M N).
+    K = M N: one scaled copy of the database (the estimator's or the library's, K T doubles),
+    the T-mode basis U3 (K T at most), and at most three more K T where the build takes another
+    route than the Gram one (LAPACK's SVD of the T-mode unfolding: a copy and its vectors; the
+    literal path's copy; device products: D and U3^T on the device and U3^T on the host); the
+    fast path's K x K matrices (4 K^2). The host HOSVD no longer copies U3 nor makes C0 by a
+    pass of its own (lib/hosvd_host.c), so 5 K T, where it was 8.
     """
     k = m * n
-    return _DOUBLE * (8 * k * t + 4 * k * k)
+    return _DOUBLE * (5 * k * t + 4 * k * k)
 
 
 def corpus_bytes(

@@ -22,7 +22,7 @@ static void products(void) {
     CHECK(mct_bytes_overflow(1000, 1000, 8, &out) == 0 && out == 8000000, "1000 x 1000 x 8");
     CHECK(mct_bytes_overflow(SIZE_MAX / 8 + 1, 1, 8, &out) == 1, "bytes wrap, count does not");
     size_t sh[3] = {(size_t)1 << 22, (size_t)1 << 22, (size_t)1 << 18}; /* 2^62 elements */
-    EXPECT(mct_shape_size(sh, 3, &out), MCT_ERR_OVERFLOW);                 /* 2^65 bytes */
+    EXPECT(mct_shape_size(sh, 3, &out), MCT_ERR_OVERFLOW);              /* 2^65 bytes */
     sh[2] = (size_t)1 << 17; /* 2^61 elements: 2^64 bytes, one past */
     EXPECT(mct_shape_size(sh, 3, &out), MCT_ERR_OVERFLOW);
     sh[2] = ((size_t)1 << 16) - 1;
@@ -77,6 +77,17 @@ static int child_under_limit(size_t extra) {
     double a[16] = {4, 1, 0, 0, 1, 3, 0, 0, 0, 0, 2, 0, 0, 0, 0, 1}, uu[16], s[4];
     if (mct_svd(NULL, a, 4, 4, uu, s, NULL) != MCT_ERR_NOMEM) return 13;
     if (mct_syev_desc(NULL, a, 4, s) != MCT_ERR_NOMEM) return 14;
+    /* the limit lifted for one buffer and no thread: inside that region, a loop of 4 gets the
+     * caller only (its 3 new threads and their buffers are checked, not assumed) */
+    rl.rlim_cur =
+        (rlim_t)pages * (rlim_t)sysconf(_SC_PAGESIZE) + MCT_BLAS_BUFFER_BYTES + ((size_t)16 << 20);
+    if (setrlimit(RLIMIT_AS, &rl) != 0) return 18;
+    r = mct_blas_enter(1);
+    mct_blas_region loop = mct_blas_enter(4);
+    int nested_ok = r.granted == 1 && loop.granted == 1 && loop.counted == 0;
+    mct_blas_leave(loop);
+    mct_blas_leave(r);
+    if (!nested_ok) return 19;
     /* the limit lifted: granted, and the SVD runs */
     if (setrlimit(RLIMIT_AS, &was) != 0) return 17;
     r = mct_blas_enter(2);
@@ -93,10 +104,14 @@ static void headroom(void) {
     CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0, "child: %s %d",
           WIFEXITED(status) ? "exit" : "signal",
           WIFEXITED(status) ? WEXITSTATUS(status) : WTERMSIG(status));
-    /* unlimited: regions nest (a thread inside one is granted all) and pair up */
-    mct_blas_region outer = mct_blas_enter(2), inner = mct_blas_enter(3);
-    CHECK(outer.granted == 2 && inner.granted == 3 && inner.counted == 0, "nested: %u %u %u",
-          outer.granted, inner.granted, inner.counted);
+    /* unlimited: regions nest and pair up; a thread inside one counts as one of an inner
+     * region's threads, whose others are counted (a loop started from inside a region) */
+    mct_blas_region outer = mct_blas_enter(2), inner = mct_blas_enter(3), one = mct_blas_enter(1);
+    CHECK(outer.granted == 2 && inner.granted == 3 && inner.counted == 2 && one.granted == 1 &&
+              one.counted == 0,
+          "nested: %u %u %u, %u %u", outer.granted, inner.granted, inner.counted, one.granted,
+          one.counted);
+    mct_blas_leave(one);
     mct_blas_leave(inner);
     mct_blas_leave(outer);
 }

@@ -223,13 +223,13 @@ PEAK = textwrap.dedent(
         scores = model.decision_scores(Q)
         keep, work, fixed = query_sizes(model, len(Q), 64)
         estimate = len(Q) * (keep + work) + fixed
-    else:  # the paper's recognizer on a database of 10 x 5 cells of T = 20000
-        X = rng.standard_normal((50, 20000))
+    else:  # the paper's recognizer on a database of 10 x 5 cells of T = 30000
+        X = rng.standard_normal((50, 30000))
         subj, y = [i // 5 for i in range(50)], [i % 5 for i in range(50)]
         MotionRecognizer().fit(X[:10, :200], y[:10], subjects=subj[:10])  # the libraries loaded
         was_reset, before, old = reset(), rss(), peak()
         model = MotionRecognizer().fit(X, y, subjects=subj)
-        estimate = model_bytes("paper", 10, 5, 20000, 50)
+        estimate = model_bytes("paper", 10, 5, 30000, 50)
     print(json.dumps({"increment": peak() - before, "grew": was_reset or peak() > old,
                       "what": what,
                       "estimate": estimate}))
