@@ -3,34 +3,10 @@
  * HOSVD, and a query's residual off the span of its T-mode basis. */
 #include "internal.h"
 
-#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* max |x| over n entries into *amax, and the index of the first entry that is not finite
- * (n: none), in one pass: blocks of 4096 without a branch per entry; a block with a NaN or an
- * infinity is searched again for its first one. */
-static size_t max_finite(const double *x, size_t n, double *amax) {
-    double big = 0;
-    for (size_t e0 = 0; e0 < n; e0 += 4096) {
-        size_t e1 = n - e0 < 4096 ? n : e0 + 4096;
-        double m = 0;
-        int bad = 0;
-        for (size_t e = e0; e < e1; e++) {
-            double v = fabs(x[e]);
-            bad |= !(v <= DBL_MAX);
-            m = v > m ? v : m;
-        }
-        if (bad)
-            for (size_t e = e0; e < e1; e++)
-                if (!isfinite(x[e])) return e;
-        big = m > big ? m : big;
-    }
-    *amax = big;
-    return n;
-}
 
 mct_status mct_check_create(mct_context *ctx, int has_out, const double *d, size_t m, size_t n,
                             size_t t, size_t *total, const char *fn) {
@@ -45,7 +21,7 @@ mct_status mct_check_create(mct_context *ctx, int has_out, const double *d, size
 mct_status mct_check_database(mct_context *ctx, const double *d, size_t m, size_t n, size_t t,
                               double *max_abs, const char *fn) {
     double dmax = 0;
-    size_t bad = max_finite(d, m * n * t, &dmax);
+    size_t bad = mct_max_finite(d, m * n * t, &dmax);
     if (bad < m * n * t)
         return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: D[%zu, %zu, %zu] is not finite", fn,
                         bad / (n * t), (bad / t) % n, bad % t);
@@ -64,7 +40,7 @@ mct_status mct_check_queries(mct_context *ctx, const double *queries, size_t q, 
     if (mct_mul_overflows(q, t, &n) || n > SIZE_MAX / sizeof(double))
         return mct_fail(ctx, MCT_ERR_OVERFLOW, "%s: queries (%zu x %zu) overflow", fn, q, t);
     double big = 0; /* one pass: finite, and the largest magnitude */
-    size_t bad = max_finite(queries, n, &big);
+    size_t bad = mct_max_finite(queries, n, &big);
     if (bad < n)
         return mct_fail(ctx, MCT_ERR_INVALID_ARG, "%s: queries[%zu, %zu] is not finite", fn,
                         bad / t, bad % t);

@@ -198,12 +198,8 @@ mct_status mct_hosvd_compute(mct_context *ctx, const double *x, const size_t *sh
     MCT_CHECK(!x, MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x is NULL");
     MCT_TRY(mct_check_shape(ctx, shape, order, &n, "mct_hosvd_compute"));
     MCT_TRY(check_options(ctx, opts));
-    for (size_t e = 0; e < n; e++) {
-        double v = fabs(x[e]);
-        MCT_CHECK(!(v <= DBL_MAX), MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x[%zu] is not finite",
-                  e);
-        if (v > amax) amax = v;
-    }
+    size_t bad = mct_max_finite(x, n, &amax);
+    MCT_CHECK(bad < n, MCT_ERR_INVALID_ARG, "mct_hosvd_compute: x[%zu] is not finite", bad);
     return mct_hosvd_compute_checked(ctx, x, shape, order, opts, amax, out);
 cleanup:
     return st;

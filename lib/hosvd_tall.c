@@ -13,11 +13,11 @@
 #define SHORTCUT_MAX_ERROR 1e-12 /* a tall mode's U^T X from its eigenpairs up to this */
 
 /* The tall mode's passes over X_(n) = op(M) (I x J), a block of TALL_BLOCK rows at a time,
- * in TALL_STRIPES fixed stripes of rows that run in parallel (mct_parallel: OpenBLAS at one
+ * in `stripes` fixed stripes of rows that run in parallel (mct_parallel: OpenBLAS at one
  * thread inside), each stripe's sum kept apart and the stripes added in their order: the same
- * bits whatever the thread count. Taken where the stripes' partial sums are small (J up to
- * TALL_STRIPED_MAX: a database's T mode, J = M N); larger J are few passes of large dgemms,
- * which OpenBLAS threads itself.
+ * bits whatever the thread count. TALL_STRIPES stripes where their partial sums are small (J up
+ * to TALL_STRIPED_MAX: a database's T mode, J = M N); for larger J one stripe, summed in place,
+ * whose large products OpenBLAS threads itself.
  *   pass 0: H = X_(n)^T X_(n) (J x J, upper triangle);
  *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B never whole;
  *   pass 2: U = X_(n) V into u (I x r), or (X_(n) V) rot with rot set (B as in pass 1, then
@@ -31,9 +31,9 @@ typedef struct {
     const double *m, *v;
     size_t ldm, ldv, i, j, r;
     int trans, pass, yn;
-    double *u, *part; /* part: TALL_STRIPES sums of psize doubles */
-    size_t psize;
-    double *peaks;     /* pass 2, where not NULL: TALL_STRIPES x 2 r, each stripe's column peaks
+    double *u, *part; /* part: `stripes` sums of psize doubles */
+    size_t psize, stripes;
+    double *peaks;     /* pass 2, where not NULL: stripes x 2 r, each stripe's column peaks
                         * of U (magnitude -1: an empty stripe), then its entries */
     const double *rot; /* pass 2 with rot: U = (X_(n) V) rot, X_(n) V as in pass 1 */
 } tall_job;
@@ -51,8 +51,8 @@ static void tall_worker(void *arg, unsigned tid) {
     }
     for (;;) {
         size_t sidx = atomic_fetch_add(&t->loop.next, 1);
-        if (sidx >= TALL_STRIPES) break;
-        size_t s0 = t->i * sidx / TALL_STRIPES, s1 = t->i * (sidx + 1) / TALL_STRIPES;
+        if (sidx >= t->stripes) break;
+        size_t s0 = t->i * sidx / t->stripes, s1 = t->i * (sidx + 1) / t->stripes;
         double *sum = t->part + sidx * t->psize;
         double *mag = t->peaks ? t->peaks + sidx * 2 * r : NULL, *val = mag ? mag + r : NULL;
         if (s0 == s1 && t->psize) memset(sum, 0, t->psize * sizeof(double));
@@ -90,28 +90,30 @@ static void tall_worker(void *arg, unsigned tid) {
  * pass 2 with peak not NULL: U's column peaks (r entries, mct_hosvd_column_peaks over all
  * rows, first on ties: the stripes in order) into peak. -1 when a malloc failed. */
 static int tall_pass(tall_job *t, double *out, double *peak) {
-    t->part = t->psize ? malloc(TALL_STRIPES * t->psize * sizeof(double)) : NULL;
-    t->peaks = peak ? malloc(TALL_STRIPES * 2 * t->r * sizeof(double)) : NULL;
+    size_t ns = t->stripes;
+    int in_place = ns == 1; /* one stripe sums into out itself */
+    t->part = !t->psize ? NULL : in_place ? out : malloc(ns * t->psize * sizeof(double));
+    t->peaks = peak ? malloc(ns * 2 * t->r * sizeof(double)) : NULL;
     if ((t->psize && !t->part) || (peak && !t->peaks)) {
-        free(t->part);
+        if (!in_place) free(t->part);
         free(t->peaks);
         t->part = t->peaks = NULL;
         return -1;
     }
     atomic_store(&t->loop.next, 0);
     atomic_store(&t->loop.failed, 0);
-    mct_parallel(mct_num_threads(TALL_STRIPES), tall_worker, t);
+    mct_parallel(mct_num_threads(ns), tall_worker, t);
     int failed = atomic_load(&t->loop.failed);
-    if (!failed && out) {
+    if (!failed && out && !in_place) {
         memcpy(out, t->part, t->psize * sizeof(double));
-        for (size_t sidx = 1; sidx < TALL_STRIPES; sidx++)
+        for (size_t sidx = 1; sidx < ns; sidx++)
             for (size_t e = 0; e < t->psize; e++) out[e] += t->part[sidx * t->psize + e];
     }
     if (!failed && peak) {
         size_t r = t->r;
         for (size_t c = 0; c < r; c++) {
             double best = -1.0;
-            for (size_t sidx = 0; sidx < TALL_STRIPES; sidx++) {
+            for (size_t sidx = 0; sidx < ns; sidx++) {
                 const double *mag = t->peaks + sidx * 2 * r;
                 if (mag[c] > best) {
                     best = mag[c];
@@ -120,7 +122,7 @@ static int tall_pass(tall_job *t, double *out, double *peak) {
             }
         }
     }
-    free(t->part);
+    if (!in_place) free(t->part);
     free(t->peaks);
     t->part = t->peaks = NULL;
     return failed ? -1 : 0;
@@ -148,14 +150,11 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
         for (size_t p = 0; p < a; p++) mct_transpose(x + p * i * b, i, b, tmp + p * b * i);
         m = tmp;
     }
-    int striped = j <= TALL_STRIPED_MAX;
-    tall_job tj = {{0, 0}, m, NULL, ldm, 0, i, j, 0, trans, 0, 0, NULL, NULL, j * j, NULL, NULL};
-    if (striped) {
-        MCT_CHECK(tall_pass(&tj, h, NULL), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-    } else {
-        cblas_dsyrk(CblasRowMajor, CblasUpper, trans ? CblasNoTrans : CblasTrans, (int)j, (int)i,
-                    1.0, m, (int)ldm, 0.0, h, (int)j);
-    }
+    tall_job tj = {{0, 0}, m,    NULL, ldm,   0,
+                   i,      j,    0,    trans, 0,
+                   0,      NULL, NULL, j * j, j <= TALL_STRIPED_MAX ? TALL_STRIPES : 1,
+                   NULL,   NULL};
+    MCT_CHECK(tall_pass(&tj, h, NULL), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
     mct_hosvd_mirror_upper(h, j);
     MCT_TRY(mct_syev_desc(ctx, h, j, w));
     for (size_t c = 0; c < j; c++) sv[c] = w[c] > 0 ? sqrt(w[c]) : 0.0;
@@ -173,40 +172,27 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
     rot = malloc(r * r * sizeof(double));
     MCT_CHECK(!u || !yn || !km || !rot, MCT_ERR_NOMEM,
               "mct_hosvd_compute: malloc(%zu x %zu) failed", i, r);
-    /* op(X_(n)) rows r0.. start at xrow(r0): columns of M (trans) or its rows */
-#define XROW(r0) (trans ? m + (r0) : m + (r0)*ldm)
-    CBLAS_TRANSPOSE opx = trans ? CblasTrans : CblasNoTrans;
     if (force || sv[0] <= MCT_HOSVD_REFINE_SPREAD * sv[r - 1]) {
-        /* U = X_(n) V_r L^-1/2 (striped: V_r L^-1/2 first, then pass 2), then U^T U = R^T R,
-         * U <- U R^-1, yn = R^-T L^1/2 V_r^T */
-        if (striped) {
-            double *vs = malloc(j * r * sizeof(double));
-            MCT_CHECK(!vs, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", j, r);
-            for (size_t e = 0; e < j; e++)
-                for (size_t c = 0; c < r; c++) vs[e * r + c] = h[e * j + c] / sv[c];
-            tj.pass = 2;
-            tj.v = vs;
-            tj.ldv = r;
-            tj.r = r;
-            tj.u = u;
-            tj.yn = 0;
-            tj.psize = 0;
-            double sp = sv[0] / sv[r - 1]; /* U's peaks hold unless the Cholesky step below */
-            int keep = !(sp * sp * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR);
-            peak = keep ? malloc(r * sizeof(double)) : NULL;
-            int bad = (keep && !peak) || tall_pass(&tj, NULL, peak);
-            free(vs);
-            MCT_CHECK(bad, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-        } else {
-            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)i, (int)r, (int)j, 1.0, m, (int)ldm,
-                        h, (int)j, 0.0, u, (int)r);
-            for (size_t row = 0; row < i; row++)
-                for (size_t c = 0; c < r; c++) u[row * r + c] /= sv[c];
-        }
-        /* U's columns are orthogonal to about eps (sigma_1 / sigma_r)^2 sqrt(J): the
-         * Cholesky-QR step only where that shows (R = I otherwise) */
+        /* U = X_(n) (V_r L^-1/2) by pass 2, then U^T U = R^T R, U <- U R^-1,
+         * yn = R^-T L^1/2 V_r^T. U's columns are orthogonal to about eps (sigma_1 / sigma_r)^2
+         * sqrt(J): the Cholesky-QR step only where that shows (R = I otherwise), and only
+         * without it do pass 2's column peaks hold for U. */
         double spread = sv[0] / sv[r - 1];
         int step = spread * spread * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
+        double *vs = malloc(j * r * sizeof(double));
+        peak = step ? NULL : malloc(r * sizeof(double));
+        int bad = !vs || (!step && !peak);
+        for (size_t e = 0; e < j && !bad; e++)
+            for (size_t c = 0; c < r; c++) vs[e * r + c] = h[e * j + c] / sv[c];
+        tj.pass = 2;
+        tj.v = vs;
+        tj.ldv = r;
+        tj.r = r;
+        tj.u = u;
+        tj.psize = 0;
+        bad = bad || tall_pass(&tj, NULL, peak);
+        free(vs);
+        MCT_CHECK(bad, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
         if (step) {
             cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)i, 1.0, u, (int)r, 0.0,
                         km, (int)r);
@@ -231,30 +217,14 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
          * U = B (I + A) S^-1 (not X_(n) (V_r (I + A) S^-1): the rotation is fitted to B's rounding,
          * so U stays orthonormal to working precision) and, where the eigenpairs' shortcut could
          * show an error (yn_direct), sums yn = U^T X_(n). */
-        size_t nb = i < TALL_BLOCK ? i : TALL_BLOCK;
-        double *blk = malloc(nb * r * sizeof(double));
-        MCT_CHECK(!blk, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", nb, r);
         tj.pass = 1;
         tj.v = h;
         tj.ldv = j;
         tj.r = r;
         tj.psize = r * r;
-        if (striped && tall_pass(&tj, km, NULL) != 0) {
-            free(blk);
-            MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-        }
-        for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
-            size_t nr = i - r0 < nb ? i - r0 : nb;
-            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
-                        (int)ldm, h, (int)j, 0.0, blk, (int)r);
-            cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, blk, (int)r,
-                        r0 ? 1.0 : 0.0, km, (int)r);
-        }
+        MCT_CHECK(tall_pass(&tj, km, NULL), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
         mct_hosvd_mirror_upper(km, r);
-        if (!(*ok = mct_hosvd_first_order(km, r, r, rot))) {
-            free(blk);
-            goto cleanup;
-        }
+        if (!(*ok = mct_hosvd_first_order(km, r, r, rot))) goto cleanup;
         for (size_t c = 0; c < r; c++) sv[c] = sqrt(km[c * r + c]);
         for (size_t c = r; c < j; c++) sv[c] = fmin(sv[c], sv[r - 1]);
         for (size_t q = 0; q < r; q++)
@@ -270,22 +240,9 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
         tj.u = u;
         tj.yn = yn_direct;
         tj.psize = yn_direct ? r * j : 0;
-        peak = striped ? malloc(r * sizeof(double)) : NULL;
-        if (striped && (!peak || tall_pass(&tj, yn_direct ? yn : NULL, peak) != 0)) {
-            free(blk);
-            MCT_CHECK(1, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-        }
-        for (size_t r0 = 0; r0 < i && !striped; r0 += nb) {
-            size_t nr = i - r0 < nb ? i - r0 : nb;
-            cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, XROW(r0),
-                        (int)ldm, h, (int)j, 0.0, blk, (int)r);
-            cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)nr, (int)r, (int)r, 1.0,
-                        blk, (int)r, rot, (int)r, 0.0, u + r0 * r, (int)r);
-            if (yn_direct)
-                cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0,
-                            u + r0 * r, (int)r, XROW(r0), (int)ldm, r0 ? 1.0 : 0.0, yn, (int)j);
-        }
-        free(blk);
+        peak = malloc(r * sizeof(double));
+        MCT_CHECK(!peak || tall_pass(&tj, yn_direct ? yn : NULL, peak), MCT_ERR_NOMEM,
+                  "mct_hosvd_compute: malloc failed");
         if (!yn_direct) {
             double *lv = malloc(r * j * sizeof(double));
             MCT_CHECK(!lv, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", r, j);
@@ -296,7 +253,6 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
             free(lv);
         }
     }
-#undef XROW
     md->u = u;
     md->yn = yn;
     md->r = r;

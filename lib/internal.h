@@ -181,6 +181,9 @@ mct_status mct_syev_desc(mct_context *ctx, double *g, size_t n, double *w);
 void mct_sign_largest_positive(double *u, size_t m, size_t k);
 /* sum_k v[k]^2, summed in index order. */
 double mct_sumsq(const double *v, size_t n);
+/* max |x| over n entries into *amax and the index of the first entry that is not finite (n:
+ * none; *amax is then not set), in one pass. */
+size_t mct_max_finite(const double *x, size_t n, double *amax);
 /* t (n x m) = the transpose of the row-major m x n matrix a. */
 void mct_transpose(const double *a, size_t m, size_t n, double *t);
 

@@ -2,13 +2,15 @@
  * workspaces in recognize_fast.c) and small host matrix helpers. Row-major throughout. */
 #include "internal.h"
 
+#include <float.h>
 #include <lapacke.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 /* LAPACKE's own allocation failures (its work arrays, its row-major copies) */
-#define LAPACK_NOMEM(info) ((info) == LAPACK_WORK_MEMORY_ERROR || (info) == LAPACK_TRANSPOSE_MEMORY_ERROR)
+#define LAPACK_NOMEM(info)                                                                         \
+    ((info) == LAPACK_WORK_MEMORY_ERROR || (info) == LAPACK_TRANSPOSE_MEMORY_ERROR)
 
 mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, double *s,
                    double *vt) {
@@ -38,8 +40,10 @@ mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, d
         info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'S', 'S', (lapack_int)m, (lapack_int)n, copy,
                               (lapack_int)n, s, u, (lapack_int)k, vt, (lapack_int)n, superb);
     }
-    MCT_CHECK(LAPACK_NOMEM(info), MCT_ERR_NOMEM, "LAPACKE_dgesdd/dgesvd(%zu x %zu): its workspace "
-              "could not be allocated", m, n);
+    MCT_CHECK(LAPACK_NOMEM(info), MCT_ERR_NOMEM,
+              "LAPACKE_dgesdd/dgesvd(%zu x %zu): its workspace "
+              "could not be allocated",
+              m, n);
     MCT_CHECK(info != 0, MCT_ERR_LAPACK, "LAPACKE_dgesdd/dgesvd(%zu x %zu): info %d", m, n,
               (int)info);
 cleanup:
@@ -90,6 +94,29 @@ void mct_sign_largest_positive(double *u, size_t m, size_t k) {
         if (u[best * k + c] < 0)
             for (size_t r = 0; r < m; r++) u[r * k + c] = -u[r * k + c];
     }
+}
+
+/* max |x| over n entries into *amax, and the index of the first entry that is not finite
+ * (n: none), in one pass: blocks of 4096 without a branch per entry; a block with a NaN or an
+ * infinity is searched again for its first one. */
+size_t mct_max_finite(const double *x, size_t n, double *amax) {
+    double big = 0;
+    for (size_t e0 = 0; e0 < n; e0 += 4096) {
+        size_t e1 = n - e0 < 4096 ? n : e0 + 4096;
+        double m = 0;
+        int bad = 0;
+        for (size_t e = e0; e < e1; e++) {
+            double v = fabs(x[e]);
+            bad |= !(v <= DBL_MAX);
+            m = v > m ? v : m;
+        }
+        if (bad)
+            for (size_t e = e0; e < e1; e++)
+                if (!isfinite(x[e])) return e;
+        big = m > big ? m : big;
+    }
+    *amax = big;
+    return n;
 }
 
 double mct_sumsq(const double *v, size_t n) {
