@@ -30,6 +30,11 @@ OPTIONS = {
     "positions instead of quaternions": {"representation": "positions"},
     "cycles whole (crop cyclic clips to whole periods)": {"cycles": "whole"},
     "positions, cycles whole": {"representation": "positions", "cycles": "whole"},
+    "quaternion+positions (both per joint, equal block shares)": {
+        "representation": "quaternion+positions"},
+    "positions, body size by height": {"representation": "positions", "body_size": "height"},
+    "quaternion+positions, body size by height": {
+        "representation": "quaternion+positions", "body_size": "height"},
 }
 METHODS = ("multilinear", "invariant", "discriminant")
 name = sys.argv[1]

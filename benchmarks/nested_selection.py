@@ -51,6 +51,14 @@ OPTIONS = {
     "recognition/cycles": ({**GRID.features["recognition"][0], "cycles": "whole"}, True),
     "positions/stats+velocity/z/cycles": (
         {**GRID.features["positions/stats+velocity/z"][0], "cycles": "whole"}, True),
+    # the combined representation: per joint its quaternion and its position, the two blocks
+    # weighted to equal shares after the z-score (FeatureSpec.position_share = 0.5)
+    "quaternion+positions/stats+velocity/z": (
+        {"n_frames": 32, "representation": "quaternion+positions", "summary": "stats+velocity"},
+        True),
+    # body size by the rest pose's height instead of the total bone length
+    "positions/stats+velocity/z/height": (
+        {**GRID.features["positions/stats+velocity/z"][0], "body_size": "height"}, True),
 }
 
 

@@ -472,8 +472,9 @@ def build_parser() -> argparse.ArgumentParser:
         )
         sp.add_argument(
             "--representation",
-            choices=("euler", "sincos", "rotvec", "quaternion", "positions"),
-            help="joint-angle representation, or joint positions (default: FeatureSpec's)",
+            choices=("euler", "sincos", "rotvec", "quaternion", "positions", "quaternion+positions"),
+            help="joint-angle representation, joint positions, or both per joint (default: "
+            "FeatureSpec's)",
         )
         sp.add_argument(
             "--summary",

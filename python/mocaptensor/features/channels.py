@@ -8,7 +8,7 @@ from contextlib import contextmanager
 
 from ..mocap.motion import Motion, channel_kind
 from .heading import _rotation_columns, heading_joint
-from .spec import FeatureSpec, _row_labels
+from .spec import COMBINED, FeatureSpec, _row_labels
 
 __all__ = ["feature_channels", "feature_names"]
 
@@ -83,12 +83,33 @@ def _position_columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str,
     return out
 
 
+def _combined_columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str, object]]:
+    """Columns of ``representation="quaternion+positions"``: 7 per joint whose name passes
+    `include` / `exclude`, its quaternion ``w, x, y, z`` ("quaternion", (joint, component))
+    and then its position ("joint_position", (joint, axis)), so that channel c belongs to the
+    positions block exactly where ``c % 7 >= 4`` (the normalizer's block weights need that)."""
+    out: list[tuple[str, str, object]] = []
+    for j, joint in enumerate(motion.skeleton.joints):
+        name = joint.name
+        if spec.include is not None and not _matches(spec.include, name, name):
+            continue
+        if _matches(spec.exclude, name, name):
+            continue
+        out += [(f"{name}.quat_{a}", "quaternion", (j, k)) for k, a in enumerate("wxyz")]
+        out += [(f"{name}.pos_{a}", "joint_position", (j, k)) for k, a in enumerate("xyz")]
+    if not out:
+        raise ValueError("FeatureSpec selects no joint of this motion")
+    return out
+
+
 def _columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str, object]]:
     """Per-frame columns before sin/cos: (name, kind, source) with kind "angle", "position",
     "rotvec", "quaternion" or "joint_position" (source: the column index, or (joint, component)).
     """
     if spec.representation == "positions":
         return _position_columns(motion, spec)
+    if spec.representation == COMBINED:
+        return _combined_columns(motion, spec)
     sk = motion.skeleton
     cols = _selected(motion, spec)
     chosen = set(cols)
@@ -140,7 +161,8 @@ def feature_channels(motion: Motion, spec: FeatureSpec | None = None) -> list[st
         with three selected rotation channels gives ``"<joint>.rotvec_x"``, ``_y``, ``_z``; with
         ``"quaternion"`` a joint whose rotation channels are all selected gives
         ``"<joint>.quat_w"``, ``_x``, ``_y``, ``_z``; with ``"positions"`` a joint gives
-        ``"<joint>.pos_x"``, ``_y``, ``_z``.
+        ``"<joint>.pos_x"``, ``_y``, ``_z``; with ``"quaternion+positions"`` every selected
+        joint gives its four ``quat`` names and then its three ``pos`` names.
     """
     spec = FeatureSpec() if spec is None else spec
     names = []

@@ -6,13 +6,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..mocap.motion import Motion, channel_kind, euler_to_matrix, rotation_about
+from ..mocap.motion import Motion, Skeleton, channel_kind, euler_to_matrix, rotation_about
 from .alignment import _phase_shift, _reference_matrix, _xcorr_shift, dtw_warp
 from .channels import _columns, naming_source
 from .cycles import whole_cycles
 from .heading import _remove_heading, _removed_heading, _rotation_columns, heading_joint
 from .rotations import _quaternion_sequence, _rotvec_sequence
-from .spec import _UP, VELOCITY_WEIGHT, FeatureSpec, _pyramid_segments
+from .spec import _UP, COMBINED, VELOCITY_WEIGHT, FeatureSpec, _pyramid_segments
 
 __all__ = ["feature_matrix", "features"]
 
@@ -68,6 +68,8 @@ def _feature_matrix(motion: Motion, spec: FeatureSpec, reference: np.ndarray | N
     columns = _columns(motion, spec)
     if spec.representation == "positions":
         data = _joint_positions(motion, spec, columns)
+    elif spec.representation == COMBINED:
+        data = _combined_data(motion, spec, columns)
     else:
         data = _angle_data(motion, spec, columns)
     is_angle = np.array([kind == "angle" for _, kind, _ in columns])
@@ -123,6 +125,16 @@ def _angle_data(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
 
 
 
+def _combined_data(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
+    """(F, D) values of ``representation="quaternion+positions"``: the quaternion columns as
+    ``"quaternion"`` computes them, the position columns as ``"positions"`` does."""
+    data = np.empty((motion.n_frames, len(columns)))
+    for kind, compute in (("quaternion", _angle_data), ("joint_position", _joint_positions)):
+        idx = [d for d, c in enumerate(columns) if c[1] == kind]
+        data[:, idx] = compute(motion, spec, [columns[d] for d in idx])
+    return data
+
+
 def _unit_geometry(motion: Motion) -> Motion:
     """`motion`, or where its largest length (offset, end site, position channel) is outside
     [2^-200, 2^200] the same motion with every length times the power of two that brings it to
@@ -148,30 +160,69 @@ def _unit_geometry(motion: Motion) -> Motion:
                   motion.source)  # fmt: skip
 
 
+def _chain_height(sk: Skeleton, pos: np.ndarray, up: int, hj: int) -> float:
+    """The length along the bones (first frame) of the path between the joints highest and
+    lowest along `up` on average over the take (head and foot, for a person on their feet),
+    among the heading joint `hj` and the joints below it (an ancestor above it, such as a
+    ``joint_Root`` on the floor, is no part of the body): a height that neither the pose nor
+    the bind pose's orientation changes, nor the number of joints of a hand."""
+    height = pos[:, :, up].mean(axis=0)
+    above, p = set(), sk.joints[hj].parent
+    while p >= 0:
+        above.add(p)
+        p = sk.joints[p].parent
+    body = np.array([j not in above for j in range(len(sk.joints))])
+    top = int(np.argmax(np.where(body, height, -np.inf)))
+    bottom = int(np.argmin(np.where(body, height, np.inf)))
+
+    def chain(j: int) -> list[int]:
+        out = [j]
+        while sk.joints[out[-1]].parent >= 0:
+            out.append(sk.joints[out[-1]].parent)
+        return out
+    a, b = chain(top), chain(bottom)
+    common = set(a) & set(b)
+    # the joints below the meeting point, each with the bone to its parent
+    edges = [j for j in a + b if j not in common and sk.joints[j].parent >= 0]
+    return sum(float(np.linalg.norm(pos[0, j] - pos[0, sk.joints[j].parent])) for j in edges)
+
+
 def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
-    """(F, D) joint positions relative to the heading joint, heading removed, over body size.
+    """(F, D) joint positions relative to the heading joint, heading removed, over body size
+    (``spec.body_size``: the total bone length, or the head-to-foot chain: _chain_height).
 
     A skeleton without bones (every joint a root: the markers of a C3D file) is a point cloud: it
     has no orientation to take a heading from (``heading=None`` is required) and its size is the
-    first frame's sum of the points' distances from their centroid."""
+    first frame's sum of the points' distances from their centroid (or their vertical extent)."""
     sk = motion.skeleton
-    pos = _unit_geometry(motion).positions()  # lengths near 1: no norm under- or overflows
+    unit = _unit_geometry(motion)  # lengths near 1: no norm under- or overflows
+    pos = unit.positions()
     first = pos[0]
+    up = _UP[spec.up_axis]
     if any(j.parent >= 0 for j in sk.joints):
-        size = sum(float(np.linalg.norm(first[i] - first[j.parent]))
-                   for i, j in enumerate(sk.joints) if j.parent >= 0)  # fmt: skip
+        if spec.body_size == "height":
+            size = _chain_height(sk, pos, up, heading_joint(motion, spec))
+            what = "chain from its highest to its lowest joint has zero length"
+        else:
+            size = sum(float(np.linalg.norm(first[i] - first[j.parent]))
+                       for i, j in enumerate(sk.joints) if j.parent >= 0)  # fmt: skip
+            what = "bones have zero total length"
         if not size > 0:
-            raise ValueError("positions: the skeleton's bones have zero total length (at "
-                             "float64's resolution of its largest offset or translation)")
+            raise ValueError(f"positions: the skeleton's {what} (at float64's resolution of "
+                             "its largest offset or translation)")  # fmt: skip
     else:
         if spec.heading is not None:
             raise ValueError(
                 f"positions: a motion of unconnected points (markers) has no orientation to take "
                 f"a heading from; use FeatureSpec(heading=None), not heading={spec.heading!r}"
             )
-        size = float(np.linalg.norm(first - first.mean(axis=0), axis=1).sum())
+        if spec.body_size == "height":
+            size = float(np.ptp(first[:, up]))
+        else:
+            size = float(np.linalg.norm(first - first.mean(axis=0), axis=1).sum())
         if not size > 0:
-            raise ValueError("positions: the points all coincide in the first frame")
+            raise ValueError(f"positions: the points all coincide in the first frame"
+                             f"{' along ' + spec.up_axis if spec.body_size == 'height' else ''}")
     theta = _removed_heading(motion, spec)
     turn = rotation_about(_UP[spec.up_axis], -theta)  # (F, 3, 3)
     rel = pos - pos[:, heading_joint(motion, spec)][:, None, :]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .spec import FeatureSpec, feature_rows
+from .spec import COMBINED, FeatureSpec, feature_rows
 
 __all__ = ["FeatureNormalizer"]
 
@@ -23,6 +23,12 @@ class FeatureNormalizer:
     :meth:`transform` subtracts the mean from trajectory and ``mean`` rows and divides every
     row by the scale. Channels constant over the training set (scale <= ``tol`` times the
     largest scale) are set to 0.
+    With ``representation="quaternion+positions"`` the z-scored channels are then weighted by
+    block (``weight_``): the positions block's active channels by ``sqrt(share A / A_p)``, the
+    quaternions' by ``sqrt((1 - share) A / A_q)`` (``A_p``, ``A_q`` their active channels,
+    ``A`` both, ``share`` the spec's ``position_share``), so that each block carries its share
+    of the vector's energy whatever the skeleton's joint counts; every other representation has
+    weight 1.
 
     Parameters
     ----------
@@ -39,6 +45,9 @@ class FeatureNormalizer:
         Standard deviation of each channel over the training frames.
     active_ : ndarray of bool, shape (D,)
         Channels that vary in the training set.
+    weight_ : ndarray, shape (D,)
+        Each channel's block weight, applied after the z-score (1 outside the combined
+        representation).
 
     Examples
     --------
@@ -80,7 +89,7 @@ class FeatureNormalizer:
         FeatureNormalizer
             ``self``.
         """
-        for name in ("mean_", "scale_", "active_"):
+        for name in ("mean_", "scale_", "active_", "weight_"):
             self.__dict__.pop(name, None)
         spec = FeatureSpec() if self.spec is None else self.spec
         R = self._rows(X, "X")
@@ -94,6 +103,7 @@ class FeatureNormalizer:
         self.mean_ = mean
         self.scale_ = scale
         self.active_ = scale > self.tol * max(float(scale.max()), 1e-300)
+        self.weight_ = _block_weights(spec, self.active_)
         return self
 
     def transform(self, X: ArrayLike) -> np.ndarray:
@@ -113,6 +123,7 @@ class FeatureNormalizer:
         shape = np.shape(X)
         R = self._rows(X, "X").copy()
         inv = np.where(self.active_, 1.0 / np.where(self.active_, self.scale_, 1.0), 0.0)
+        inv = inv * self.__dict__.get("weight_", 1.0)  # (one fitted before weight_ existed: 1)
         block = 2 if spec.summary == "stats" else 3  # rows per pyramid block: mean first
         centred = slice(None) if spec.summary is None else slice(0, None, block)
         R[:, centred] -= self.mean_
@@ -122,3 +133,22 @@ class FeatureNormalizer:
     def fit_transform(self, X: ArrayLike) -> np.ndarray:
         """``fit(X).transform(X)``."""
         return self.fit(X).transform(X)
+
+
+def _block_weights(spec: FeatureSpec, active: np.ndarray) -> np.ndarray:
+    """Per-channel block weights of the combined representation (7 channels per joint, the last
+    3 its position: channels.py's layout), 1 elsewhere or where a block has no active channel."""
+    weight = np.ones(active.size)
+    if spec.representation != COMBINED:
+        return weight
+    if active.size % 7:
+        raise ValueError(
+            f"X: representation {COMBINED!r} has 7 channels per joint, got {active.size} channels"
+        )
+    pos = np.arange(active.size) % 7 >= 4
+    a_p, a_q = int(np.sum(active & pos)), int(np.sum(active & ~pos))
+    if a_p and a_q:
+        share = float(spec.position_share)
+        weight[pos] = np.sqrt(share * (a_p + a_q) / a_p)
+        weight[~pos] = np.sqrt((1.0 - share) * (a_p + a_q) / a_q)
+    return weight

@@ -9,9 +9,12 @@ import numpy as np
 __all__ = ["VELOCITY_WEIGHT", "FeatureSpec", "feature_rows"]
 
 _UP = {"x": 0, "y": 1, "z": 2}
-_REPRESENTATIONS = ("euler", "sincos", "rotvec", "quaternion", "positions")
+#: The combined representation: per joint, its quaternion (4 channels) then its position (3)
+COMBINED = "quaternion+positions"
+_REPRESENTATIONS = ("euler", "sincos", "rotvec", "quaternion", "positions", COMBINED)
 _SUMMARIES = (None, "stats", "stats+velocity")
 _CYCLES = (None, "whole")
+_BODY_SIZES = ("bones", "height")
 
 #: Weight of the RMS-velocity row of ``summary="stats+velocity"`` against the mean and standard
 #: deviation rows. Velocities per second run a few times larger than the spread of the values
@@ -41,7 +44,8 @@ class FeatureSpec:
         above ``Hips`` hands over to ``Hips``) [None].
     up_axis : {"x", "y", "z"}
         Vertical axis of the world frame ["y"] (BVH and ASF/AMC use Y up).
-    representation : {"euler", "sincos", "rotvec", "quaternion", "positions"}
+    representation : {"euler", "sincos", "rotvec", "quaternion", "positions", \
+"quaternion+positions"}
         Angle representation ["euler"]. ``"rotvec"`` replaces the three Euler angles of a joint by
         the rotation vector (axis times angle, radians) of its local rotation, which stays
         well-conditioned where Euler angles are near gimbal lock. ``"quaternion"`` replaces the
@@ -51,7 +55,11 @@ class FeatureSpec:
         the positions of the joints (forward kinematics, every joint except the heading joint and
         its ancestors, filtered by `include` / `exclude`) relative to the heading joint, turned by
         the removed heading (none with ``heading=None``) and divided by the skeleton's total bone
-        length (first frame), so people of different sizes compare.
+        length (first frame), so people of different sizes compare. ``"quaternion+positions"``
+        combines the two, joint by joint: every joint (filtered by `include` / `exclude` on its
+        name) gives 7 channels, the quaternion of its local rotation (identity for a joint
+        without rotation channels) and then its position as in ``"positions"`` (zero for the
+        heading joint); :class:`FeatureNormalizer` weights the two blocks (`position_share`).
     phase : {None, "harmonic", "xcorr", "dtw"}
         Phase alignment [None]: ``"harmonic"`` and ``"xcorr"`` for cyclic motions (a circular
         shift), ``"dtw"`` a dynamic-time-warping of the frames onto the reference (any motion).
@@ -69,6 +77,20 @@ class FeatureSpec:
         keeps some of the order of events (``1 + 2 + ... + pyramid`` blocks of 2 or 3 rows).
         Needs ``n_frames >= 2 * pyramid``; without a ``summary`` it changes nothing (so that
         ``replace(spec, summary=None)`` gives the trajectory a pyramid is summarized from).
+    body_size : {"bones", "height"}
+        What the positions (``"positions"``, ``"quaternion+positions"``) are divided by
+        ["bones"]: the skeleton's total bone length (first frame), or ``"height"``: the length
+        along the bones of the path between the joint highest and the joint lowest along
+        `up_axis` on average over the take (head and foot for a person on their feet), which
+        neither the pose, nor the bind pose's orientation, nor the number of joints a hand has
+        changes. A skeleton without bones (markers) uses the first frame's points: their
+        summed distance from the centroid, or their extent along `up_axis`.
+    position_share : float
+        With ``representation="quaternion+positions"``: the share of the z-scored vector's
+        energy that the positions block gets, the quaternions the rest (``0 < share < 1``)
+        [0.5]: after :class:`FeatureNormalizer`'s per-channel z-score each block is scaled so
+        that its active channels carry that share, whatever their counts. Fixed a priori (the
+        two blocks count equally), not tuned on the corpora.
     cycles : {None, "whole"}
         Speed normalization by cycle [None]: ``"whole"`` crops a cyclic clip (a clear peak of
         its channels' autocorrelation) to the largest whole number of its periods, at least
@@ -90,6 +112,8 @@ class FeatureSpec:
     summary: str | None = None
     pyramid: int = 1
     cycles: str | None = None
+    body_size: str = "bones"
+    position_share: float = 0.5
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_frames, (int, np.integer)) or self.n_frames < 2:
@@ -122,6 +146,11 @@ class FeatureSpec:
             )
         if self.cycles not in _CYCLES:
             raise ValueError(f"cycles must be None or 'whole', got {self.cycles!r}")
+        if self.body_size not in _BODY_SIZES:
+            raise ValueError(f"body_size must be one of {_BODY_SIZES}, got {self.body_size!r}")
+        share = self.position_share
+        if not (isinstance(share, (int, float, np.integer, np.floating)) and 0 < share < 1):
+            raise ValueError(f"position_share must be a number in (0, 1), got {share!r}")
         if self.phase == "harmonic" and not self.phase_channel:
             raise ValueError("phase='harmonic' needs phase_channel")
         for name in ("include", "exclude"):
