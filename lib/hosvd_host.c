@@ -96,7 +96,7 @@ int mct_hosvd_first_order(const double *K, size_t n, size_t r, double *a) {
  * ties: mag[c] its magnitude, val[c] the entry, continued from mag and val where `more` (a
  * later block of rows), else started at row 0. One pass, row by row, without an index: a
  * blend for the entry and compares free to be selects, a form GCC vectorizes. */
-MCT_NO_TRAPPING_MATH
+MCT_CLONES MCT_NO_TRAPPING_MATH
 void mct_hosvd_column_peaks(const double *restrict u, size_t m, size_t k, int more,
                             double *restrict mag, double *restrict val) {
     for (size_t c = 0; c < k && !more; c++) {

@@ -19,10 +19,11 @@
  * to TALL_STRIPED_MAX: a database's T mode, J = M N); for larger J one stripe, summed in place,
  * whose large products OpenBLAS threads itself.
  *   pass 0: H = X_(n)^T X_(n) (J x J, upper triangle);
- *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B never whole;
- *   pass 2: U = X_(n) V into u (I x r), or (X_(n) V) rot with rot set (B as in pass 1, then
- *           the rotation fitted to it); with yn set, also yn = U^T X_(n) (r x J); with peaks,
- *           U's column peaks for the sign convention. */
+ *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B kept in u (I x r,
+ *           the factor's own storage) where u is set;
+ *   pass 2: U = X_(n) V into u (I x r), or B rot with rot set (B from pass 1's u, in place, a
+ *           block at a time: the rotation fitted to it); with yn set, also yn = U^T X_(n)
+ *           (r x J); with peaks, U's column peaks for the sign convention. */
 #define TALL_BLOCK 512
 #define TALL_STRIPES 8
 #define TALL_STRIPED_MAX 256
@@ -43,7 +44,7 @@ static void tall_worker(void *arg, unsigned tid) {
     tall_job *t = arg;
     size_t r = t->r, j = t->j;
     CBLAS_TRANSPOSE opx = t->trans ? CblasTrans : CblasNoTrans;
-    int need_blk = t->pass == 1 || (t->pass == 2 && t->rot);
+    int need_blk = (t->pass == 1 && !t->u) || (t->pass == 2 && t->rot);
     double *blk = need_blk ? malloc(TALL_BLOCK * r * sizeof(double)) : NULL;
     if (need_blk && !blk) {
         atomic_store(&t->loop.failed, 1);
@@ -65,17 +66,21 @@ static void tall_worker(void *arg, unsigned tid) {
                 cblas_dsyrk(CblasRowMajor, CblasUpper, t->trans ? CblasNoTrans : CblasTrans, (int)j,
                             (int)nr, 1.0, xr, (int)t->ldm, beta, sum, (int)j);
             } else if (t->pass == 1) {
+                double *bb = t->u ? t->u + r0 * r : blk;
                 cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
-                            (int)t->ldm, t->v, (int)t->ldv, 0.0, blk, (int)r);
-                cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, blk,
+                            (int)t->ldm, t->v, (int)t->ldv, 0.0, bb, (int)r);
+                cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, bb,
                             (int)r, beta, sum, (int)r);
             } else {
                 double *ub = t->u + r0 * r;
-                cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
-                            (int)t->ldm, t->v, (int)t->ldv, 0.0, t->rot ? blk : ub, (int)r);
-                if (t->rot)
+                if (t->rot) { /* B's block (pass 1) times rot, back into its place */
                     cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)nr, (int)r, (int)r,
-                                1.0, blk, (int)r, t->rot, (int)r, 0.0, ub, (int)r);
+                                1.0, ub, (int)r, t->rot, (int)r, 0.0, blk, (int)r);
+                    memcpy(ub, blk, nr * r * sizeof(double));
+                } else {
+                    cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
+                                (int)t->ldm, t->v, (int)t->ldv, 0.0, ub, (int)r);
+                }
                 if (t->yn)
                     cblas_dgemm(CblasRowMajor, CblasTrans, opx, (int)r, (int)j, (int)nr, 1.0, ub,
                                 (int)r, xr, (int)t->ldm, beta, sum, (int)j);
@@ -211,16 +216,17 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
             cblas_dtrsm(CblasRowMajor, CblasLeft, CblasUpper, CblasTrans, CblasNonUnit, (int)r,
                         (int)j, 1.0, km, (int)r, yn, (int)j);
     } else {
-        /* K = B^T B with B = X_(n) V_r, U = B (I + A) S^-1 with S = diag(K)^1/2. Two passes
-         * over X_(n), a block of nb rows at a time (in cache), and B never whole: the first
-         * sums K over B's blocks, the second forms B's blocks again by the same products and writes
-         * U = B (I + A) S^-1 (not X_(n) (V_r (I + A) S^-1): the rotation is fitted to B's rounding,
-         * so U stays orthonormal to working precision) and, where the eigenpairs' shortcut could
-         * show an error (yn_direct), sums yn = U^T X_(n). */
+        /* K = B^T B with B = X_(n) V_r, U = B (I + A) S^-1 with S = diag(K)^1/2. The first
+         * pass over X_(n), a block of rows at a time (in cache), writes B into U's storage and
+         * sums K over its blocks; the second turns each block of B into U = B (I + A) S^-1 in
+         * place (not X_(n) (V_r (I + A) S^-1): the rotation is fitted to B's rounding, so U stays
+         * orthonormal to working precision) and, where the eigenpairs' shortcut could show an
+         * error (yn_direct), sums yn = U^T X_(n), its only read of X_(n). */
         tj.pass = 1;
         tj.v = h;
         tj.ldv = j;
         tj.r = r;
+        tj.u = u;
         tj.psize = r * r;
         MCT_CHECK(tall_pass(&tj, km, NULL), MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
         mct_hosvd_mirror_upper(km, r);
@@ -233,11 +239,8 @@ mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mod
          * error of about eps sqrt(J) sigma_1 / sigma_k relative to the direct product's;
          * summed in the second pass where that could show (above 1e-12) */
         int yn_direct = sv[0] / sv[r - 1] * sqrt((double)j) * DBL_EPSILON > SHORTCUT_MAX_ERROR;
-        tj.pass = 2;
-        tj.v = h; /* B = X_(n) V_r again, the same products as pass 1's, then U = B rot */
-        tj.ldv = j;
+        tj.pass = 2; /* U = B rot, B from pass 1 in u */
         tj.rot = rot;
-        tj.u = u;
         tj.yn = yn_direct;
         tj.psize = yn_direct ? r * j : 0;
         peak = malloc(r * sizeof(double));

@@ -20,6 +20,15 @@
 #define MCT_NO_TRAPPING_MATH
 #endif
 
+/* Clones of a function for AVX-512 and AVX2 beside the baseline x86-64 the library is built
+ * for (GCC picks one at load time), for its loops that vectorize: 8 or 4 doubles at a time
+ * where the CPU has them. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define MCT_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define MCT_CLONES
+#endif
+
 #ifndef CL_TARGET_OPENCL_VERSION
 #define CL_TARGET_OPENCL_VERSION 120
 #endif

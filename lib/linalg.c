@@ -99,6 +99,7 @@ void mct_sign_largest_positive(double *u, size_t m, size_t k) {
 /* max |x| over n entries into *amax, and the index of the first entry that is not finite
  * (n: none), in one pass: blocks of 4096 without a branch per entry; a block with a NaN or an
  * infinity is searched again for its first one. */
+MCT_CLONES MCT_NO_TRAPPING_MATH
 size_t mct_max_finite(const double *x, size_t n, double *amax) {
     double big = 0;
     for (size_t e0 = 0; e0 < n; e0 += 4096) {

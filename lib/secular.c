@@ -109,15 +109,9 @@ static rank1_ws rank1_carve(size_t n, double *work, size_t *iwork) {
     return w;
 }
 
-/* Its O(n^2) loops are division-bound; clones for AVX-512 and AVX2 let them run 8 or
- * 4 divisions at a time where the CPU has them (GCC picks one at load time), while
- * the library itself is built for the baseline x86-64. The helpers below are inlined
- * into every clone. */
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-#define MCT_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define MCT_CLONES
-#endif
+/* Its O(n^2) loops are division-bound; clones for AVX-512 and AVX2 (MCT_CLONES) let them
+ * run 8 or 4 divisions at a time where the CPU has them. The helpers below are inlined into
+ * every clone. */
 #if defined(__GNUC__)
 #define MCT_INLINE static inline __attribute__((always_inline))
 #else
