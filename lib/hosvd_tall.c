@@ -18,7 +18,7 @@
  * bits whatever the thread count. TALL_STRIPES stripes where their partial sums are small (J up
  * to TALL_STRIPED_MAX: a database's T mode, J = M N); for larger J one stripe, summed in place,
  * whose large products OpenBLAS threads itself.
- *   pass 0: H = X_(n)^T X_(n) (J x J, upper triangle);
+ *   pass 0: H = X_(n)^T X_(n) (J x J, the upper triangle read);
  *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B kept in u (I x r,
  *           the factor's own storage) where u is set;
  *   pass 2: U = X_(n) V into u (I x r), or B rot with rot set (B from pass 1's u, in place, a
@@ -62,15 +62,26 @@ static void tall_worker(void *arg, unsigned tid) {
             size_t nr = s1 - r0 < TALL_BLOCK ? s1 - r0 : TALL_BLOCK;
             const double *xr = t->trans ? t->m + r0 : t->m + r0 * t->ldm;
             double beta = r0 > s0 ? 1.0 : 0.0;
-            if (t->pass == 0) {
+            /* in the striped passes (J, r <= TALL_STRIPED_MAX) the Grams of a block by dgemm, the
+             * whole square: twice syrk's flops, but OpenBLAS's small-matrix kernels instead of
+             * its packing (at 10 x 3 x 18000 on one thread, 7% less time for the HOSVD) */
+            if (t->pass == 0 && t->stripes > 1) {
+                cblas_dgemm(CblasRowMajor, t->trans ? CblasNoTrans : CblasTrans,
+                            t->trans ? CblasTrans : CblasNoTrans, (int)j, (int)j, (int)nr, 1.0, xr,
+                            (int)t->ldm, xr, (int)t->ldm, beta, sum, (int)j);
+            } else if (t->pass == 0) {
                 cblas_dsyrk(CblasRowMajor, CblasUpper, t->trans ? CblasNoTrans : CblasTrans, (int)j,
                             (int)nr, 1.0, xr, (int)t->ldm, beta, sum, (int)j);
             } else if (t->pass == 1) {
                 double *bb = t->u ? t->u + r0 * r : blk;
                 cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
                             (int)t->ldm, t->v, (int)t->ldv, 0.0, bb, (int)r);
-                cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, bb,
-                            (int)r, beta, sum, (int)r);
+                if (t->stripes > 1)
+                    cblas_dgemm(CblasRowMajor, CblasTrans, CblasNoTrans, (int)r, (int)r, (int)nr,
+                                1.0, bb, (int)r, bb, (int)r, beta, sum, (int)r);
+                else
+                    cblas_dsyrk(CblasRowMajor, CblasUpper, CblasTrans, (int)r, (int)nr, 1.0, bb,
+                                (int)r, beta, sum, (int)r);
             } else {
                 double *ub = t->u + r0 * r;
                 if (t->rot) { /* B's block (pass 1) times rot, back into its place */
