@@ -190,9 +190,11 @@ py::tuple hosvd(const darray &x, const py::object &rank, const std::optional<dou
     py::list factors, svals;
     mct_status st = mct_hosvd_core(h.get(), core.mutable_data());
     for (size_t m = 0; st == MCT_OK && m < order; m++) {
-        py::array_t<double> u(pyshape({s[m], r[m]}));
-        st = mct_hosvd_factor(h.get(), m, u.mutable_data());
+        double *up = nullptr; // the factor's own buffer, handed over: no copy of a T x r3 factor
+        st = mct_hosvd_take_factor(h.get(), m, &up);
         if (st != MCT_OK) break;
+        py::capsule owner(up, [](void *p) { mct_free(p); });
+        py::array_t<double> u(pyshape({s[m], r[m]}), up, owner);
         size_t count = 0;
         std::vector<double> sv(std::min(s[m], product_except(s, m)));
         st = mct_hosvd_singular_values(h.get(), m, sv.data(), &count);

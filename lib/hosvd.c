@@ -299,10 +299,19 @@ mct_status mct_hosvd_core(const mct_hosvd *h, double *core) {
 }
 
 mct_status mct_hosvd_factor(const mct_hosvd *h, size_t mode, double *u) {
-    if (!h || !u || mode >= h->order) return MCT_ERR_INVALID_ARG;
+    if (!h || !u || mode >= h->order || !h->factor[mode]) return MCT_ERR_INVALID_ARG;
     memcpy(u, h->factor[mode], h->shape[mode] * h->rank[mode] * sizeof(double));
     return MCT_OK;
 }
+
+mct_status mct_hosvd_take_factor(mct_hosvd *h, size_t mode, double **u) {
+    if (!h || !u || mode >= h->order || !h->factor[mode]) return MCT_ERR_INVALID_ARG;
+    *u = h->factor[mode];
+    h->factor[mode] = NULL;
+    return MCT_OK;
+}
+
+void mct_free(void *p) { free(p); }
 
 mct_status mct_hosvd_singular_values(const mct_hosvd *h, size_t mode, double *s, size_t *count) {
     if (!h || mode >= h->order) return MCT_ERR_INVALID_ARG;
@@ -317,6 +326,9 @@ mct_status mct_hosvd_reconstruct(mct_context *ctx, const mct_hosvd *h, double *x
     mct_status st = MCT_OK;
     cl_mem zb = NULL, yb = NULL;
     MCT_CHECK(!h || !x_hat, MCT_ERR_INVALID_ARG, "mct_hosvd_reconstruct: null argument");
+    for (size_t m = 0; m < h->order; m++)
+        MCT_CHECK(!h->factor[m], MCT_ERR_INVALID_ARG,
+                  "mct_hosvd_reconstruct: factor %zu was handed over (mct_hosvd_take_factor)", m);
     size_t cs[MCT_MAX_ORDER], csize = 1, n = 1;
     memcpy(cs, h->rank, h->order * sizeof(size_t));
     for (size_t m = 0; m < h->order; m++) {

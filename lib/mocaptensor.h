@@ -216,6 +216,16 @@ MCT_API void mct_hosvd_ranks(const mct_hosvd *h, size_t *rank);
 MCT_API mct_status mct_hosvd_core(const mct_hosvd *h, double *core);
 /** Copy factor n (shape[n] x rank[n], C order). */
 MCT_API mct_status mct_hosvd_factor(const mct_hosvd *h, size_t mode, double *u);
+/**
+ * Hand factor n's storage (shape[n] x rank[n], C order) over to the caller without a copy:
+ * *u receives it, to be released with mct_free. The HOSVD no longer holds that factor:
+ * mct_hosvd_factor of that mode, a second take and mct_hosvd_reconstruct then fail with
+ * MCT_ERR_INVALID_ARG. For a large tensor this saves a copy the size of the factor (the
+ * Python binding's factors are these buffers).
+ */
+MCT_API mct_status mct_hosvd_take_factor(mct_hosvd *h, size_t mode, double **u);
+/** Release memory the library handed over (mct_hosvd_take_factor); NULL does nothing. */
+MCT_API void mct_free(void *p);
 /** Copy the singular values of X_(n), all min(I_n, J_n) of them, descending. */
 MCT_API mct_status mct_hosvd_singular_values(const mct_hosvd *h, size_t mode, double *s,
                                              size_t *count);

@@ -84,6 +84,12 @@ static void hosvd_errors(mct_context *ctx, const double *x, double *y) {
     EXPECT(mct_hosvd_core(NULL, y), MCT_ERR_INVALID_ARG);
     EXPECT(mct_hosvd_singular_values(h, 7, y, NULL), MCT_ERR_INVALID_ARG);
     EXPECT(mct_hosvd_reconstruct(ctx, NULL, y), MCT_ERR_INVALID_ARG);
+    {
+        double *taken = NULL;
+        EXPECT(mct_hosvd_take_factor(NULL, 0, &taken), MCT_ERR_INVALID_ARG);
+        EXPECT(mct_hosvd_take_factor(h, 0, NULL), MCT_ERR_INVALID_ARG);
+        EXPECT(mct_hosvd_take_factor(h, 99, &taken), MCT_ERR_INVALID_ARG);
+    }
     EXPECT(mct_hosvd_reconstruct(ctx, h, NULL), MCT_ERR_INVALID_ARG);
     mct_hosvd_destroy(h);
     mct_hosvd_destroy(NULL);

@@ -99,9 +99,26 @@ static void check(mct_context *ctx, const size_t *shape, size_t order, mct_facto
     CHECK_OK(ctx, mct_hosvd_reconstruct(ctx, h, xh));
     double e = rel_err(xh, x, total);
     CHECK(e < 1e-12, "%s: reconstruction rel err %.3g", name, e);
+    /* a factor handed over is the one mct_hosvd_factor copies, and then gone from h */
+    for (size_t n = 0; n < order; n++) {
+        double *copy = malloc(shape[n] * r[n] * sizeof(double)), *own = NULL;
+        CHECK_OK(ctx, mct_hosvd_factor(h, n, copy));
+        CHECK_OK(ctx, mct_hosvd_take_factor(h, n, &own));
+        CHECK(own && memcmp(own, copy, shape[n] * r[n] * sizeof(double)) == 0,
+              "%s: taken factor %zu differs from its copy", name, n);
+        CHECK(mct_hosvd_take_factor(h, n, &own) == MCT_ERR_INVALID_ARG &&
+                  mct_hosvd_factor(h, n, copy) == MCT_ERR_INVALID_ARG,
+              "%s: factor %zu still readable after it was taken", name, n);
+        CHECK(mct_hosvd_reconstruct(ctx, h, xh) == MCT_ERR_INVALID_ARG &&
+                  strstr(mct_context_last_error(ctx), "handed over") != NULL,
+              "%s: reconstruct without factor %zu: %s", name, n, mct_context_last_error(ctx));
+        mct_free(own);
+        free(copy);
+    }
+    mct_free(NULL);
     free(xh);
     free(z);
-    mct_hosvd_destroy(h);
+    mct_hosvd_destroy(h); /* with its factors taken: frees the rest */
     free(x);
 }
 

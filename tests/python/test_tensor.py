@@ -259,6 +259,29 @@ def test_hosvd_result_pickles_and_repr():
     assert "rank=(3, 4, 5)" in repr(res)
 
 
+def test_hosvd_factors_are_the_librarys_buffers_handed_over():
+    """No copy of a factor (mct_hosvd_take_factor): each is a writable C-order view of the
+    library's own buffer, which lives as long as the array does, whatever happens to the result,
+    and tracemalloc sees no factor-sized NumPy allocation."""
+    x = np.random.default_rng(13).standard_normal((6, 5, 4000))
+    tracemalloc.start()
+    core, factors = mct.hosvd(x)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    u = factors[2]
+    assert u.shape == (4000, 30) and not u.flags.owndata and u.base is not None
+    assert u.flags.writeable and u.flags.c_contiguous
+    assert peak < u.nbytes / 2, (peak, u.nbytes)  # NumPy allocated no 960 kB copy
+    ref = u.copy()
+    del core, factors
+    import gc
+
+    gc.collect()
+    np.testing.assert_array_equal(u, ref)
+    u *= -1.0  # writable, its own memory
+    np.testing.assert_array_equal(u, -ref)
+
+
 # ---------------------------------------------------------------------------
 # errors
 # ---------------------------------------------------------------------------
