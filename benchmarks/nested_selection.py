@@ -56,7 +56,7 @@ OPTIONS = {
     "quaternion+positions/stats+velocity/z": (
         {"n_frames": 32, "representation": "quaternion+positions", "summary": "stats+velocity"},
         True),
-    # body size by the rest pose's height instead of the total bone length
+    # body size by the head-to-foot chain of bones instead of the total bone length
     "positions/stats+velocity/z/height": (
         {**GRID.features["positions/stats+velocity/z"][0], "body_size": "height"}, True),
 }

@@ -100,7 +100,7 @@ def test_on_the_real_corpora_the_chain_runs_from_head_to_foot():
     rest pose: on both the chain found runs from the head to a foot."""
     import mocaptensor as mt
     from mocaptensor.features.extraction import _chain_height, _unit_geometry
-    from mocaptensor.features.heading import heading_joint
+    from mocaptensor.features.heading import above_heading, heading_joint
 
     root = mt.corpus.data_root()
     if root is None:
@@ -121,8 +121,17 @@ def test_on_the_real_corpora_the_chain_runs_from_head_to_foot():
             body[int(np.argmin(mean_up))]].name  # fmt: skip
         assert "head" in top.lower() and any(s in bottom.lower() for s in ("toe", "foot")), (
             top, bottom)
-        ratio = _bone_length(motion) / _chain_height(sk, pos, 1, hj)
-        assert 1.5 < ratio < 10, ratio
+        # the chain between the two, walked here from both ends to their first common joint
+        a, b = [body[int(np.argmax(mean_up))]], [body[int(np.argmin(mean_up))]]
+        while a[-1] != -1:
+            a.append(sk.joints[a[-1]].parent)
+        while b[-1] not in a:
+            b.append(sk.joints[b[-1]].parent)
+        meet = a.index(b[-1])
+        path = a[:meet] + b[:-1]
+        ref = sum(float(np.linalg.norm(pos[0, j] - pos[0, sk.joints[j].parent])) for j in path)
+        assert _chain_height(sk, pos, 1, above_heading(motion)) == pytest.approx(ref, rel=1e-12)
+        assert 1.5 < _bone_length(motion) / ref < 10
 
 
 def test_a_zero_chain_or_a_bad_name_is_an_error(walk):
@@ -135,3 +144,17 @@ def test_a_zero_chain_or_a_bad_name_is_an_error(walk):
         feature_matrix(point, FeatureSpec(**_P))
     with pytest.raises(ValueError, match="body_size must be one of"):
         FeatureSpec(body_size="weight")
+
+
+def test_a_frame_that_is_not_finite_or_a_lone_joint_is_a_clear_error(walk):
+    frames = walk.frames.copy()
+    frames[7, 4] = np.nan
+    for representation in ("positions", "quaternion", "quaternion+positions", "euler"):
+        with pytest.raises(ValueError, match=r"frame 7, channel '[^']+': nan is not a finite"):
+            feature_matrix(walk.with_frames(frames), FeatureSpec(representation=representation))
+    sk = walk.skeleton
+    lone = dataclasses.replace(sk, joints=[dataclasses.replace(sk.joints[0])])
+    one = Motion(lone.channel_names, walk.frames[:, : len(lone.channel_names)], 60.0, lone)
+    feature_matrix(one, FeatureSpec(representation="quaternion"))  # its rotation: fine
+    with pytest.raises(ValueError, match="a skeleton of one joint has no body"):
+        feature_matrix(one, FeatureSpec(representation="quaternion+positions"))

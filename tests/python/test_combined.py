@@ -155,3 +155,45 @@ def test_joints_without_or_with_few_rotations_on_hdm05():
     assert "lhipjoint.quat_w" not in quat and "ltibia.quat_w" in quat
     for name, col in quat.items():
         np.testing.assert_allclose(both[name], col, rtol=0, atol=1e-14, err_msg=name)
+
+
+def _bandai_take():
+    root = mt.corpus.data_root()
+    files = [] if root is None else sorted((root / "bandai_dataset1" / "data").glob("*.bvh"))
+    if not files:
+        pytest.skip("bandai_dataset1 not found (MOCAPTENSOR_DATA)")
+    return mt.read_bvh(files[0])
+
+
+@pytest.mark.parametrize("representation", [COMBINED, "positions"])
+@pytest.mark.parametrize("body_size", ["bones", "height"])
+def test_where_the_body_stands_changes_nothing(representation, body_size):
+    """bandai's BVH has a root on the floor (joint_Root) above the heading joint (Hips, whose
+    position channels place the body in the room): moving the body across the room changes
+    no feature, neither through that root's position nor through the body's size."""
+    motion = _bandai_take()
+    frames = motion.frames.copy()
+    for c, name in enumerate(motion.channels):
+        if name.startswith("Hips.") and name.endswith("position"):
+            frames[:, c] += {"X": 1000.0, "Y": 0.0, "Z": -700.0}[name.split(".")[1][0]]
+    moved = motion.with_frames(frames)
+    spec = FeatureSpec(n_frames=16, representation=representation, body_size=body_size)
+    assert not any(n.startswith("joint_Root.") for n in feature_channels(motion, spec))
+    np.testing.assert_allclose(feature_matrix(moved, spec), feature_matrix(motion, spec),
+                               rtol=0, atol=1e-12)  # fmt: skip
+
+
+def test_a_normalizer_pickled_before_block_weights_gets_weight_one(walks):
+    import pickle
+
+    spec = FeatureSpec(n_frames=8, representation="quaternion")
+    X = np.stack([features(m, spec) for m in walks])
+    norm = FeatureNormalizer(spec).fit(X)
+    state = dict(norm.__dict__)
+    del state["weight_"]  # as one fitted by the release before weight_ was added
+    old = FeatureNormalizer.__new__(FeatureNormalizer)
+    old.__setstate__(state)
+    np.testing.assert_array_equal(old.weight_, np.ones(norm.mean_.size))
+    np.testing.assert_array_equal(old.transform(X), norm.transform(X))
+    again = pickle.loads(pickle.dumps(norm))
+    np.testing.assert_array_equal(again.weight_, norm.weight_)

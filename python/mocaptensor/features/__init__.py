@@ -28,7 +28,7 @@ person x action x motion tensor. Steps, in order:
    ``"quaternion"`` (each joint whose rotation channels are all selected as the unit quaternion
    ``w, x, y, z`` of its local rotation, sign-continuous in time) or ``"positions"`` (joint
    positions by forward kinematics, relative to the heading joint, in the heading-free frame,
-   divided by the skeleton's total bone length; no angles) or ``"quaternion+positions"`` (both,
+   divided by the body's total bone length; no angles) or ``"quaternion+positions"`` (both,
    joint by joint: 7 channels per joint, its two blocks weighted by :class:`FeatureNormalizer`
    to shares set by ``position_share``). Position channels stay in the file's length unit.
 7. Optional time summary (``summary``): the ``n_frames`` rows are replaced by the per-channel

@@ -7,7 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 from ..mocap.motion import Motion, channel_kind
-from .heading import _rotation_columns, heading_joint
+from .heading import _rotation_columns, above_heading, heading_joint
 from .spec import COMBINED, FeatureSpec, _row_labels
 
 __all__ = ["feature_channels", "feature_names"]
@@ -87,9 +87,15 @@ def _combined_columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str,
     """Columns of ``representation="quaternion+positions"``: 7 per joint whose name passes
     `include` / `exclude`, its quaternion ``w, x, y, z`` ("quaternion", (joint, component))
     and then its position ("joint_position", (joint, axis)), so that channel c belongs to the
-    positions block exactly where ``c % 7 >= 4`` (the normalizer's block weights need that)."""
+    positions block exactly where ``c % 7 >= 4`` (the normalizer's block weights need that).
+    The heading joint's ancestors are left out: their position relative to it is where the
+    body stands in the room (bandai's ``joint_Root`` on the floor under ``Hips``)."""
+    sk = motion.skeleton
+    above = above_heading(motion, spec)
     out: list[tuple[str, str, object]] = []
-    for j, joint in enumerate(motion.skeleton.joints):
+    for j, joint in enumerate(sk.joints):
+        if j in above:
+            continue
         name = joint.name
         if spec.include is not None and not _matches(spec.include, name, name):
             continue

@@ -10,7 +10,13 @@ from ..mocap.motion import Motion, Skeleton, channel_kind, euler_to_matrix, rota
 from .alignment import _phase_shift, _reference_matrix, _xcorr_shift, dtw_warp
 from .channels import _columns, naming_source
 from .cycles import whole_cycles
-from .heading import _remove_heading, _removed_heading, _rotation_columns, heading_joint
+from .heading import (
+    _remove_heading,
+    _removed_heading,
+    _rotation_columns,
+    above_heading,
+    heading_joint,
+)
 from .rotations import _quaternion_sequence, _rotvec_sequence
 from .spec import _UP, COMBINED, VELOCITY_WEIGHT, FeatureSpec, _pyramid_segments
 
@@ -72,6 +78,7 @@ def _feature_matrix(motion: Motion, spec: FeatureSpec, reference: np.ndarray | N
         data = _combined_data(motion, spec, columns)
     else:
         data = _angle_data(motion, spec, columns)
+    _check_finite(motion, data, columns)
     is_angle = np.array([kind == "angle" for _, kind, _ in columns])
     if np.any(is_angle):
         a = np.unwrap(data[:, is_angle], axis=0)
@@ -96,6 +103,24 @@ def _feature_matrix(motion: Motion, spec: FeatureSpec, reference: np.ndarray | N
     if spec.phase == "dtw":
         matrix = dtw_warp(matrix, _reference_matrix(reference, matrix.shape), spec.dtw_band)
     return np.ascontiguousarray(matrix)
+
+
+def _check_finite(motion: Motion, data: np.ndarray, columns: list) -> None:
+    """Where the per-frame values `data` are not all finite, a ValueError naming the motion's
+    first value that is not (frame and channel; one in a channel the features do not read does
+    not count), or the feature where only the computation left float64's range: otherwise NaN
+    would reach the features, or a false reason an error later."""
+    bad = ~np.isfinite(data)
+    if not bad.any():
+        return
+    raw = np.argwhere(~np.isfinite(motion.frames))
+    if raw.size:
+        f, c = (int(v) for v in raw[0])
+        raise ValueError(f"frame {f}, channel {motion.channels[c]!r}: {motion.frames[f, c]} is "
+                         "not a finite number")  # fmt: skip
+    f, d = (int(v) for v in np.argwhere(bad)[0])
+    raise ValueError(f"frame {f}: feature {columns[d][0]!r} is {data[f, d]} (past float64's "
+                     "range)")  # fmt: skip
 
 
 def _angle_data(motion: Motion, spec: FeatureSpec, columns: list) -> np.ndarray:
@@ -160,17 +185,12 @@ def _unit_geometry(motion: Motion) -> Motion:
                   motion.source)  # fmt: skip
 
 
-def _chain_height(sk: Skeleton, pos: np.ndarray, up: int, hj: int) -> float:
+def _chain_height(sk: Skeleton, pos: np.ndarray, up: int, above: set[int]) -> float:
     """The length along the bones (first frame) of the path between the joints highest and
     lowest along `up` on average over the take (head and foot, for a person on their feet),
-    among the heading joint `hj` and the joints below it (an ancestor above it, such as a
-    ``joint_Root`` on the floor, is no part of the body): a height that neither the pose nor
-    the bind pose's orientation changes, nor the number of joints of a hand."""
+    among the joints not `above` the heading joint (above_heading): a height that neither the
+    pose nor the bind pose's orientation changes, nor the number of joints of a hand."""
     height = pos[:, :, up].mean(axis=0)
-    above, p = set(), sk.joints[hj].parent
-    while p >= 0:
-        above.add(p)
-        p = sk.joints[p].parent
     body = np.array([j not in above for j in range(len(sk.joints))])
     top = int(np.argmax(np.where(body, height, -np.inf)))
     bottom = int(np.argmin(np.where(body, height, np.inf)))
@@ -199,13 +219,19 @@ def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.nda
     pos = unit.positions()
     first = pos[0]
     up = _UP[spec.up_axis]
+    hj = heading_joint(motion, spec)
+    above = above_heading(motion, spec)
+    if len(sk.joints) == 1:
+        raise ValueError("positions: a skeleton of one joint has no body to measure or place "
+                         "joints in (use representation='quaternion' for its rotation)")
     if any(j.parent >= 0 for j in sk.joints):
         if spec.body_size == "height":
-            size = _chain_height(sk, pos, up, heading_joint(motion, spec))
+            size = _chain_height(sk, pos, up, above)
             what = "chain from its highest to its lowest joint has zero length"
-        else:
+        else:  # the bones of the body: not those that end at the heading joint or above it
             size = sum(float(np.linalg.norm(first[i] - first[j.parent]))
-                       for i, j in enumerate(sk.joints) if j.parent >= 0)  # fmt: skip
+                       for i, j in enumerate(sk.joints)
+                       if j.parent >= 0 and i not in above and i != hj)  # fmt: skip
             what = "bones have zero total length"
         if not size > 0:
             raise ValueError(f"positions: the skeleton's {what} (at float64's resolution of "
@@ -225,7 +251,7 @@ def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.nda
                              f"{' along ' + spec.up_axis if spec.body_size == 'height' else ''}")
     theta = _removed_heading(motion, spec)
     turn = rotation_about(_UP[spec.up_axis], -theta)  # (F, 3, 3)
-    rel = pos - pos[:, heading_joint(motion, spec)][:, None, :]
+    rel = pos - pos[:, hj][:, None, :]
     rel = np.einsum("fab,fjb->fja", turn, rel) / size
     return np.stack([rel[:, j, k] for _, _, (j, k) in columns], axis=1)
 

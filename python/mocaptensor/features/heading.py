@@ -47,6 +47,17 @@ def heading_joint(motion: Motion, spec: FeatureSpec | None = None) -> int:
             return j
 
 
+def above_heading(motion: Motion, spec: FeatureSpec | None = None) -> set[int]:
+    """The heading joint's ancestors: no part of the body's shape (a root such as bandai's
+    ``joint_Root`` on the floor: its place relative to the body is where the body stands)."""
+    sk = motion.skeleton
+    out, p = set(), sk.joints[heading_joint(motion, spec)].parent
+    while p >= 0:
+        out.add(p)
+        p = sk.joints[p].parent
+    return out
+
+
 def _world_rotations(motion: Motion, joint: int) -> tuple[np.ndarray, np.ndarray]:
     """World rotation of `joint`'s parent (identity for a root) and local rotation of `joint`."""
     sk = motion.skeleton

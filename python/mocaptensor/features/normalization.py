@@ -123,12 +123,18 @@ class FeatureNormalizer:
         shape = np.shape(X)
         R = self._rows(X, "X").copy()
         inv = np.where(self.active_, 1.0 / np.where(self.active_, self.scale_, 1.0), 0.0)
-        inv = inv * self.__dict__.get("weight_", 1.0)  # (one fitted before weight_ existed: 1)
+        inv = inv * self.__dict__.get("weight_", 1.0)  # (one set up by hand without it: 1)
         block = 2 if spec.summary == "stats" else 3  # rows per pyramid block: mean first
         centred = slice(None) if spec.summary is None else slice(0, None, block)
         R[:, centred] -= self.mean_
         R *= inv
         return R.reshape(shape)
+
+    def __setstate__(self, state: dict) -> None:
+        """Unpickling: a normalizer fitted before ``weight_`` existed gets weight 1."""
+        self.__dict__.update(state)
+        if "mean_" in state and "weight_" not in state:
+            self.weight_ = np.ones(np.shape(state["mean_"]))
 
     def fit_transform(self, X: ArrayLike) -> np.ndarray:
         """``fit(X).transform(X)``."""

@@ -54,12 +54,15 @@ class FeatureSpec:
         for the whole clip, a non-negative mean ``w``. ``"positions"`` replaces all channels by
         the positions of the joints (forward kinematics, every joint except the heading joint and
         its ancestors, filtered by `include` / `exclude`) relative to the heading joint, turned by
-        the removed heading (none with ``heading=None``) and divided by the skeleton's total bone
-        length (first frame), so people of different sizes compare. ``"quaternion+positions"``
+        the removed heading (none with ``heading=None``) and divided by the body's total bone
+        length (first frame; the bones below the heading joint, not a root above it such as a
+        joint on the floor, whose distance is where the body stands), so people of different
+        sizes compare. ``"quaternion+positions"``
         combines the two, joint by joint: every joint (filtered by `include` / `exclude` on its
-        name) gives 7 channels, the quaternion of its local rotation (identity for a joint
-        without rotation channels) and then its position as in ``"positions"`` (zero for the
-        heading joint); :class:`FeatureNormalizer` weights the two blocks (`position_share`).
+        name) but the heading joint's ancestors gives 7 channels, the quaternion of its local
+        rotation (identity for a joint without rotation channels) and then its position as in
+        ``"positions"`` (zero for the heading joint); :class:`FeatureNormalizer` weights the two
+        blocks (`position_share`).
     phase : {None, "harmonic", "xcorr", "dtw"}
         Phase alignment [None]: ``"harmonic"`` and ``"xcorr"`` for cyclic motions (a circular
         shift), ``"dtw"`` a dynamic-time-warping of the frames onto the reference (any motion).
@@ -79,7 +82,7 @@ class FeatureSpec:
         ``replace(spec, summary=None)`` gives the trajectory a pyramid is summarized from).
     body_size : {"bones", "height"}
         What the positions (``"positions"``, ``"quaternion+positions"``) are divided by
-        ["bones"]: the skeleton's total bone length (first frame), or ``"height"``: the length
+        ["bones"]: the body's total bone length (first frame, as above), or ``"height"``: the length
         along the bones of the path between the joint highest and the joint lowest along
         `up_axis` on average over the take (head and foot for a person on their feet), which
         neither the pose, nor the bind pose's orientation, nor the number of joints a hand has
