@@ -33,12 +33,8 @@ def _matches(patterns: tuple[str, ...], joint: str, full: str) -> bool:
 
 def _selected(motion: Motion, spec: FeatureSpec) -> list[int]:
     sk = motion.skeleton
-    hj = heading_joint(motion, spec)
-    trunk = set()  # the heading joint and its ancestors: their translation is the root's
-    p = hj
-    while p >= 0:
-        trunk.add(p)
-        p = sk.joints[p].parent
+    # the heading joint and its ancestors: their translation is the root's
+    trunk = above_heading(motion, spec) | {heading_joint(motion, spec)}
     cols = []
     for i, joint in enumerate(sk.joints):
         start = sk.channel_slice(i).start
@@ -62,11 +58,7 @@ def _selected(motion: Motion, spec: FeatureSpec) -> list[int]:
 def _position_columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str, object]]:
     """Columns of ``representation="positions"``: (name, "joint_position", (joint, axis))."""
     sk = motion.skeleton
-    trunk = set()
-    p = heading_joint(motion, spec)
-    while p >= 0:
-        trunk.add(p)
-        p = sk.joints[p].parent
+    trunk = above_heading(motion, spec) | {heading_joint(motion, spec)}
     out: list[tuple[str, str, object]] = []
     for j, joint in enumerate(sk.joints):
         if j in trunk:
