@@ -35,6 +35,11 @@ OPTIONS = {
     "positions, body size by height": {"representation": "positions", "body_size": "height"},
     "quaternion+positions, body size by height": {
         "representation": "quaternion+positions", "body_size": "height"},
+    # body-part subsets by hdm05's and bandai's joint names (hip joints down to the toes)
+    "upper body (legs excluded)": {"exclude": ("?hipjoint", "?femur", "?tibia", "?foot", "?toes",
+                                               "*Leg_*", "Foot_*", "Toes_*")},
+    "legs only": {"include": ("?hipjoint", "?femur", "?tibia", "?foot", "?toes", "*Leg_*",
+                              "Foot_*", "Toes_*")},
 }
 METHODS = ("multilinear", "invariant", "discriminant")
 name = sys.argv[1]

@@ -44,9 +44,13 @@ from mocaptensor.recognition.takes import FeatureCache, named_takes
 #: the extremities (hands, fingers, thumbs, toes; hdm05's and bandai's joint names), the
 #: noisiest rotations of optical capture and the least of a whole-body action or style.
 _EXTREMITIES = ("*hand", "*Hand*", "*fingers", "*thumb", "*toes", "Toes_*")
+#: Body-part subsets by the same two skeletons' names: the legs (hip joints down to the toes).
+_LEGS = ("?hipjoint", "?femur", "?tibia", "?foot", "?toes", "*Leg_*", "Foot_*", "Toes_*")
 OPTIONS = {
     "recognition/no-extremities": (
         {**GRID.features["recognition"][0], "exclude": _EXTREMITIES}, True),
+    "recognition/upper-body": ({**GRID.features["recognition"][0], "exclude": _LEGS}, True),
+    "recognition/legs": ({**GRID.features["recognition"][0], "include": _LEGS}, True),
     # speed normalization: cyclic clips cropped to whole periods (features/cycles.py)
     "recognition/cycles": ({**GRID.features["recognition"][0], "cycles": "whole"}, True),
     "positions/stats+velocity/z/cycles": (
