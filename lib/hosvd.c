@@ -52,7 +52,7 @@ static mct_status mode_factor(mct_context *ctx, cl_mem xb, const size_t *shape, 
     size_t a, i, b;
     mct_view3(shape, order, mode, &a, &i, &b);
     size_t j = a * b, k = i < j ? i : j;
-    double *work = NULL, *vecs = NULL, *w = NULL, *u = NULL;
+    double *work = NULL, *vecs = NULL, *w = NULL, *u = NULL, *signs = NULL;
     cl_mem gb = NULL, mb = NULL;
     size_t want = o->rank ? o->rank[mode] : 0;
     MCT_CHECK(want > k, MCT_ERR_RANK,
@@ -93,7 +93,9 @@ static mct_status mode_factor(mct_context *ctx, cl_mem xb, const size_t *shape, 
     u = malloc(i * r * sizeof(double));
     MCT_CHECK(!u, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc(%zu x %zu) failed", i, r);
     for (size_t row = 0; row < i; row++) memcpy(u + row * r, vecs + row * ld, r * sizeof(double));
-    mct_sign_largest_positive(u, i, r);
+    signs = malloc(2 * r * sizeof(double));
+    MCT_CHECK(!signs, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
+    mct_hosvd_sign_columns(u, i, r, 0, signs, signs + r);
     *u_out = u;
     u = NULL;
     *rank_out = r;
@@ -102,6 +104,7 @@ cleanup:
     free(work);
     free(w);
     free(u);
+    free(signs);
     if (gb) clReleaseMemObject(gb);
     if (mb) clReleaseMemObject(mb);
     return st;

@@ -112,11 +112,7 @@ void mct_hosvd_column_peaks(const double *restrict u, size_t m, size_t k, int mo
         }
 }
 
-/* Flip columns of u (m x k) so that each one's entry of largest magnitude is positive (first
- * on ties, as mct_sign_largest_positive); that entry is val[c] where peak (from
- * mct_hosvd_column_peaks), else found here; sign[c] = the factor applied to column c; val
- * holds k entries of scratch where not peak. */
-static void sign_columns(double *u, size_t m, size_t k, int peak, double *sign, double *val) {
+void mct_hosvd_sign_columns(double *u, size_t m, size_t k, int peak, double *sign, double *val) {
     if (!peak) mct_hosvd_column_peaks(u, m, k, 0, sign, val);
     int flip = 0;
     for (size_t c = 0; c < k; c++) {
@@ -280,7 +276,7 @@ static mct_status host_factor(mct_context *ctx, const double *x, const size_t *s
     sign = malloc(md->r * sizeof(double));
     best = malloc(md->r * sizeof(double));
     MCT_CHECK(!sign || !best, MCT_ERR_NOMEM, "mct_hosvd_compute: malloc failed");
-    sign_columns(md->u, i, md->r, md->peak != NULL, sign, md->peak ? md->peak : best);
+    mct_hosvd_sign_columns(md->u, i, md->r, md->peak != NULL, sign, md->peak ? md->peak : best);
     if (md->yn)
         for (size_t c = 0; c < md->r; c++)
             if (sign[c] < 0)

@@ -53,6 +53,11 @@ int mct_hosvd_first_order(const double *K, size_t n, size_t r, double *a);
  * from their values where more (hosvd_host.c). */
 void mct_hosvd_column_peaks(const double *u, size_t m, size_t k, int more, double *mag,
                             double *val);
+/* The sign convention: flip columns of u (m x k) so that each one's entry of largest magnitude
+ * is positive (the first on ties); that entry is val[c] where peak (from
+ * mct_hosvd_column_peaks), else found here; sign[c] = the factor applied to column c; val
+ * holds k entries of scratch where not peak. Both routes' one implementation. */
+void mct_hosvd_sign_columns(double *u, size_t m, size_t k, int peak, double *sign, double *val);
 /* A tall mode (I > J) from H = X_(n)^T X_(n) into md (u, r, yn) and sv (hosvd_tall.c). */
 mct_status mct_hosvd_factor_tall(mct_context *ctx, const double *x, mct_host_mode *md, double thr,
                                  size_t want, int force, double *sv, double *tmp, int *ok);

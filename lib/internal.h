@@ -185,9 +185,6 @@ mct_status mct_svd(mct_context *ctx, double *a, size_t m, size_t n, double *u, d
 /* Eigen of symmetric n x n g (row-major, destroyed; eigenvectors written into it as columns),
  * eigenvalues descending into w; eigenvectors reordered to match. */
 mct_status mct_syev_desc(mct_context *ctx, double *g, size_t n, double *w);
-/* Flip columns of the row-major m x k matrix u so that each column's entry of largest magnitude
- * is positive (first on ties). */
-void mct_sign_largest_positive(double *u, size_t m, size_t k);
 /* sum_k v[k]^2, summed in index order. */
 double mct_sumsq(const double *v, size_t n);
 /* max |x| over n entries into *amax and the index of the first entry that is not finite (n:

@@ -80,22 +80,6 @@ cleanup:
     return st;
 }
 
-void mct_sign_largest_positive(double *u, size_t m, size_t k) {
-    for (size_t c = 0; c < k; c++) {
-        size_t best = 0;
-        double bv = -1.0;
-        for (size_t r = 0; r < m; r++) {
-            double v = fabs(u[r * k + c]);
-            if (v > bv) {
-                bv = v;
-                best = r;
-            }
-        }
-        if (u[best * k + c] < 0)
-            for (size_t r = 0; r < m; r++) u[r * k + c] = -u[r * k + c];
-    }
-}
-
 /* max |x| over n entries into *amax, and the index of the first entry that is not finite
  * (n: none), in one pass: blocks of 4096 without a branch per entry; a block with a NaN or an
  * infinity is searched again for its first one. */

@@ -100,7 +100,7 @@ def test_on_the_real_corpora_the_chain_runs_from_head_to_foot():
     rest pose: on both the chain found runs from the head to a foot."""
     import mocaptensor as mt
     from mocaptensor.features.extraction import _chain_height, _unit_geometry
-    from mocaptensor.features.heading import above_heading, heading_joint
+    from mocaptensor.features.heading import ancestors, heading_joint
 
     root = mt.corpus.data_root()
     if root is None:
@@ -130,7 +130,7 @@ def test_on_the_real_corpora_the_chain_runs_from_head_to_foot():
         meet = a.index(b[-1])
         path = a[:meet] + b[:-1]
         ref = sum(float(np.linalg.norm(pos[0, j] - pos[0, sk.joints[j].parent])) for j in path)
-        assert _chain_height(sk, pos, 1, above_heading(motion)) == pytest.approx(ref, rel=1e-12)
+        assert _chain_height(sk, pos, 1, ancestors(sk, hj)) == pytest.approx(ref, rel=1e-12)
         assert 1.5 < _bone_length(motion) / ref < 10
 
 

@@ -3,7 +3,6 @@ block weights in :class:`FeatureNormalizer` (issue 16, point 2)."""
 
 from __future__ import annotations
 
-import dataclasses
 import pathlib
 
 import numpy as np
@@ -109,9 +108,7 @@ def test_block_weights_give_each_block_its_share(walks, share):
     energy = np.mean(Z**2, axis=0)
     assert energy[pos].sum() / energy.sum() == pytest.approx(share, rel=1e-12)
     # against the plain z-score weighted by the NumPy reference
-    plain = FeatureNormalizer(dataclasses.replace(spec, representation="quaternion"))
-    plain.spec = spec  # the same statistics, computed without weights
-    plain.fit(X)
+    plain = FeatureNormalizer(spec).fit(X)  # the same statistics, then without weights
     plain.weight_ = np.ones_like(plain.weight_)
     z = plain.transform(X).reshape(-1, norm.mean_.size)
     np.testing.assert_allclose(norm.weight_, _reference_weights(z, share), rtol=1e-12)

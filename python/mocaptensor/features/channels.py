@@ -7,7 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 from ..mocap.motion import Motion, channel_kind
-from .heading import _rotation_columns, above_heading, heading_joint
+from .heading import _rotation_columns, ancestors, heading_joint
 from .spec import COMBINED, FeatureSpec, _row_labels
 
 __all__ = ["feature_channels", "feature_names"]
@@ -34,7 +34,8 @@ def _matches(patterns: tuple[str, ...], joint: str, full: str) -> bool:
 def _selected(motion: Motion, spec: FeatureSpec) -> list[int]:
     sk = motion.skeleton
     # the heading joint and its ancestors: their translation is the root's
-    trunk = above_heading(motion, spec) | {heading_joint(motion, spec)}
+    hj = heading_joint(motion, spec)
+    trunk = ancestors(sk, hj) | {hj}
     cols = []
     for i, joint in enumerate(sk.joints):
         start = sk.channel_slice(i).start
@@ -58,7 +59,8 @@ def _selected(motion: Motion, spec: FeatureSpec) -> list[int]:
 def _position_columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str, object]]:
     """Columns of ``representation="positions"``: (name, "joint_position", (joint, axis))."""
     sk = motion.skeleton
-    trunk = above_heading(motion, spec) | {heading_joint(motion, spec)}
+    hj = heading_joint(motion, spec)
+    trunk = ancestors(sk, hj) | {hj}
     out: list[tuple[str, str, object]] = []
     for j, joint in enumerate(sk.joints):
         if j in trunk:
@@ -83,7 +85,7 @@ def _combined_columns(motion: Motion, spec: FeatureSpec) -> list[tuple[str, str,
     The heading joint's ancestors are left out: their position relative to it is where the
     body stands in the room (bandai's ``joint_Root`` on the floor under ``Hips``)."""
     sk = motion.skeleton
-    above = above_heading(motion, spec)
+    above = ancestors(sk, heading_joint(motion, spec))
     out: list[tuple[str, str, object]] = []
     for j, joint in enumerate(sk.joints):
         if j in above:

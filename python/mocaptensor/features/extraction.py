@@ -14,7 +14,7 @@ from .heading import (
     _remove_heading,
     _removed_heading,
     _rotation_columns,
-    above_heading,
+    ancestors,
     heading_joint,
 )
 from .rotations import _quaternion_sequence, _rotvec_sequence
@@ -188,7 +188,7 @@ def _unit_geometry(motion: Motion) -> Motion:
 def _chain_height(sk: Skeleton, pos: np.ndarray, up: int, above: set[int]) -> float:
     """The length along the bones (first frame) of the path between the joints highest and
     lowest along `up` on average over the take (head and foot, for a person on their feet),
-    among the joints not `above` the heading joint (above_heading): a height that neither the
+    among the joints not `above` the heading joint (its ancestors): a height that neither the
     pose nor the bind pose's orientation changes, nor the number of joints of a hand."""
     height = pos[:, :, up].mean(axis=0)
     body = np.array([j not in above for j in range(len(sk.joints))])
@@ -220,7 +220,7 @@ def _joint_positions(motion: Motion, spec: FeatureSpec, columns: list) -> np.nda
     first = pos[0]
     up = _UP[spec.up_axis]
     hj = heading_joint(motion, spec)
-    above = above_heading(motion, spec)
+    above = ancestors(sk, hj)
     if len(sk.joints) == 1:
         raise ValueError("positions: a skeleton of one joint has no body to measure or place "
                          "joints in (use representation='quaternion' for its rotation)")

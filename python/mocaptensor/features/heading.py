@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..mocap.motion import Motion, channel_kind, matrix_to_euler, rotation_about
+from ..mocap.motion import Motion, Skeleton, channel_kind, matrix_to_euler, rotation_about
 from .rotations import _quaternion_wv
 from .spec import _UP, FeatureSpec
 
@@ -47,11 +47,13 @@ def heading_joint(motion: Motion, spec: FeatureSpec | None = None) -> int:
             return j
 
 
-def above_heading(motion: Motion, spec: FeatureSpec | None = None) -> set[int]:
-    """The heading joint's ancestors: no part of the body's shape (a root such as bandai's
-    ``joint_Root`` on the floor: its place relative to the body is where the body stands)."""
-    sk = motion.skeleton
-    out, p = set(), sk.joints[heading_joint(motion, spec)].parent
+def ancestors(skeleton: Skeleton, joint: int) -> set[int]:
+    """The joints above `joint`. Those of the heading joint are no part of the body's shape (a
+    root such as bandai's ``joint_Root`` on the floor: its place relative to the body is where
+    the body stands)."""
+    sk = skeleton
+    out: set[int] = set()
+    p = sk.joints[joint].parent
     while p >= 0:
         out.add(p)
         p = sk.joints[p].parent
