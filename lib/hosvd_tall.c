@@ -20,7 +20,7 @@
  * whose large products OpenBLAS threads itself.
  *   pass 0: H = X_(n)^T X_(n) (J x J, the upper triangle read);
  *   pass 1: K = B^T B (r x r, upper) with B = X_(n) V (V: J x r, ld ldv), B kept in u (I x r,
- *           the factor's own storage) where u is set;
+ *           the factor's own storage);
  *   pass 2: U = X_(n) V into u (I x r), or B rot with rot set (B from pass 1's u, in place, a
  *           block at a time: the rotation fitted to it); with yn set, also yn = U^T X_(n)
  *           (r x J); with peaks, U's column peaks for the sign convention. */
@@ -44,7 +44,7 @@ static void tall_worker(void *arg, unsigned tid) {
     tall_job *t = arg;
     size_t r = t->r, j = t->j;
     CBLAS_TRANSPOSE opx = t->trans ? CblasTrans : CblasNoTrans;
-    int need_blk = (t->pass == 1 && !t->u) || (t->pass == 2 && t->rot);
+    int need_blk = t->pass == 2 && t->rot; /* U's block = B's block rot, through scratch */
     double *blk = need_blk ? malloc(TALL_BLOCK * r * sizeof(double)) : NULL;
     if (need_blk && !blk) {
         atomic_store(&t->loop.failed, 1);
@@ -73,7 +73,7 @@ static void tall_worker(void *arg, unsigned tid) {
                 cblas_dsyrk(CblasRowMajor, CblasUpper, t->trans ? CblasNoTrans : CblasTrans, (int)j,
                             (int)nr, 1.0, xr, (int)t->ldm, beta, sum, (int)j);
             } else if (t->pass == 1) {
-                double *bb = t->u ? t->u + r0 * r : blk;
+                double *bb = t->u + r0 * r; /* B's block, kept in U's storage */
                 cblas_dgemm(CblasRowMajor, opx, CblasNoTrans, (int)nr, (int)r, (int)j, 1.0, xr,
                             (int)t->ldm, t->v, (int)t->ldv, 0.0, bb, (int)r);
                 if (t->stripes > 1)
