@@ -29,6 +29,7 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 
 from ..features import FeatureNormalizer, FeatureSpec
+from ..features.subject_centering import center_by_subject
 from ..features.presets import FEATURE_PRESETS
 from ..mocap.motion import Motion
 from .estimator import MotionRecognizer, _label_array, _unique_sorted
@@ -63,10 +64,13 @@ class Grid:
 
     Attributes
     ----------
-    features : mapping of str to (dict, bool or transformer)
-        Setting name -> (:class:`FeatureSpec` keyword arguments, z-score): True z-scores per
-        channel with each training set's statistics (:class:`FeatureNormalizer`), False does
-        not; an unfitted transformer (``fit(X)``, ``transform(X)``) is used as given.
+    features : mapping of str to (dict, bool, "subject" or transformer)
+        Setting name -> (:class:`FeatureSpec` keyword arguments, normalization): True z-scores
+        per channel with each training set's statistics (:class:`FeatureNormalizer`), False
+        does not; ``"subject"`` first centres every subject's takes on that subject's mean
+        (:func:`~mocaptensor.features.subject_centering.center_by_subject`, so the queries of a
+        person are recognized together, see :meth:`AutoRecognizer.predict`), then z-scores; an
+        unfitted transformer (``fit(X)``, ``transform(X)``) is used as given.
     methods : mapping of str to dict
         Method name -> :class:`MotionRecognizer` keyword arguments (``method`` among them).
     rule : str, optional
@@ -213,9 +217,11 @@ class Selection:
     def recognizer(self) -> MotionRecognizer:
         """An unfitted :class:`MotionRecognizer` of the chosen method and normalizer (a single
         choice; a vote of several candidates is fitted by :meth:`fit`)."""
-        if len(self.voters) > 1:
+        if len(self.voters) > 1 or self.centred:
+            why = (f"a vote of {len(self.voters)} candidates" if len(self.voters) > 1 else
+                   f"features {self.features!r} centre each subject's takes, so it")  # fmt: skip
             raise ValueError(
-                f"selection: a vote of {len(self.voters)} candidates has no single recognizer; "
+                f"selection: {why} has no single recognizer; "
                 "use Selection.fit(takes, labels, subjects)"
             )
         return MotionRecognizer(**self.params, normalizer=copy.deepcopy(self.normalizer))
@@ -224,9 +230,10 @@ class Selection:
         self, motions: Sequence[Motion] | FeatureCache, labels: Sequence[Hashable],
         subjects: Sequence[Hashable],
     ) -> Committee:  # fmt: skip
-        """Every member fitted on these takes (:class:`~.selection_rules.Committee`)."""
+        """Every member fitted on these takes (:class:`~.selection_rules.Committee`); a member
+        whose setting centres each subject (``"subject"``) is fitted on centred vectors."""
         cache = _cache(motions)
-        fitted = []
+        fitted, centred = [], []
         for f, m in self.voters:
             if self.grid is None or (f, m) == (self.features, self.method):
                 spec, norm, params = self.spec, self.normalizer, self.params
@@ -234,9 +241,20 @@ class Selection:
                 spec = FeatureSpec(**self.grid.features[f][0])
                 norm, params = _normalizer(self.grid.features[f][1], spec), self.grid.methods[m]
             model = MotionRecognizer(**params, normalizer=copy.deepcopy(norm))
-            fitted.append((spec, model.fit(cache.vectors(spec), list(labels),
-                                           subjects=list(subjects))))  # fmt: skip
-        return Committee(fitted, _label_array(_unique_sorted(labels)))
+            centred.append(self._centres(f))
+            X = cache.vectors(spec)
+            X = center_by_subject(X, list(subjects)) if centred[-1] else X
+            fitted.append((spec, model.fit(X, list(labels), subjects=list(subjects))))
+        return Committee(fitted, _label_array(_unique_sorted(labels)), centred)
+
+    def _centres(self, f: str) -> bool:
+        return self.grid is not None and _centred(self.grid.features[f][1])
+
+    @property
+    def centred(self) -> bool:
+        """Whether a member centres each subject's takes: its queries then need their
+        subjects (:meth:`~.selection_rules.Committee.predict`)."""
+        return any(self._centres(f) for f, _ in self.voters)
 
     def describe(self) -> str:
         """One line: the choice and its inner accuracy with its Wilson interval."""
@@ -256,11 +274,16 @@ class Selection:
 
 def _normalizer(entry: Any, spec: FeatureSpec) -> Any:
     """The unfitted normalizer of a grid entry's second field."""
-    if entry is True:
+    if entry is True or _centred(entry):
         return FeatureNormalizer(spec)
     if entry is False or entry is None:
         return None
     return entry
+
+
+def _centred(entry: Any) -> bool:
+    """Whether a grid entry's second field centres each subject's takes (``"subject"``)."""
+    return isinstance(entry, str) and entry == "subject"
 
 
 class _Search:
@@ -293,9 +316,20 @@ class _Search:
         self._models: dict[tuple, MotionRecognizer | str] = {}
         self._folds: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._z: dict[tuple, np.ndarray] = {}  # standardized action scores of every fold
+        self._centred: dict[str, np.ndarray] = {}
 
     def spec(self, f: str) -> FeatureSpec:
         return FeatureSpec(**self.grid.features[f][0])
+
+    def vectors(self, f: str) -> np.ndarray:
+        """Every take's vector under setting `f`; centred per subject where `f` says so (each
+        subject on its own takes only, so no fold sees another subject's)."""
+        X = self.cache.vectors(self.spec(f))
+        if not _centred(self.grid.features[f][1]):
+            return X
+        if f not in self._centred:
+            self._centred[f] = center_by_subject(X, self.subjects)
+        return self._centred[f]
 
     def _train_rows(self, train: frozenset) -> np.ndarray:
         return np.sort(np.concatenate([self.rows[s] for s in train]))
@@ -306,7 +340,7 @@ class _Search:
         if key not in self._models:
             spec = self.spec(f)
             rows = self._train_rows(train)
-            X = self.cache.vectors(spec)[rows]
+            X = self.vectors(f)[rows]
             rec = MotionRecognizer(**self.grid.methods[m], normalizer=_normalizer(
                 self.grid.features[f][1], spec))  # fmt: skip
             try:
@@ -326,7 +360,7 @@ class _Search:
             model = self.model(f, m, train)
             if isinstance(model, str):
                 raise ValueError(model)
-            X = self.cache.vectors(self.spec(f))[self.rows[test]]
+            X = self.vectors(f)[self.rows[test]]
             raw, best = model._best(X)
             pred = np.asarray(model.classes_)[best[:, 1]]
             near = [model.subjects_.tolist()[i] if i >= 0 else None for i in best[:, 0]]
@@ -592,19 +626,25 @@ class AutoRecognizer(ClassifierMixin, BaseEstimator):
         self.classes_ = self.committee_.classes_
         return self
 
-    def _vectors(self, X: Sequence[Motion] | FeatureCache) -> np.ndarray:
-        check_is_fitted(self, "recognizer_")
-        return _cache(X).vectors(self.spec_)
+    def predict(
+        self, X: Sequence[Motion] | FeatureCache, subjects: Sequence[Hashable] | None = None
+    ) -> np.ndarray:  # fmt: skip
+        """The recognized action of each motion (entries of ``classes_``).
 
-    def predict(self, X: Sequence[Motion] | FeatureCache) -> np.ndarray:
-        """The recognized action of each motion (entries of ``classes_``)."""
+        `subjects` names the performer of each motion; it is needed when the choice centres
+        each subject's takes (``selection_.centred``): each person's motions are then centred on
+        their own mean and recognized together (:mod:`~mocaptensor.features.subject_centering`).
+        """
         check_is_fitted(self, "committee_")
-        return self.committee_.predict(_cache(X))
+        return self.committee_.predict(_cache(X), subjects)
 
-    def predict_subject(self, X: Sequence[Motion] | FeatureCache) -> np.ndarray:
+    def predict_subject(
+        self, X: Sequence[Motion] | FeatureCache, subjects: Sequence[Hashable] | None = None
+    ) -> np.ndarray:  # fmt: skip
         """The training subject each motion is most like, by the best member (see
-        :class:`MotionRecognizer`)."""
-        return self.recognizer_.predict_subject(self._vectors(X))
+        :class:`MotionRecognizer`; `subjects` as in :meth:`predict`)."""
+        check_is_fitted(self, "committee_")
+        return self.recognizer_.predict_subject(self.committee_.vectors(0, _cache(X), subjects))
 
 
 def grid_for(features: str, method: str, grid: Grid | None = None) -> Grid:

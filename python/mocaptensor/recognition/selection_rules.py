@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..features.subject_centering import center_by_subject
+
 if TYPE_CHECKING:
     from ..features import FeatureSpec
     from ..mocap.motion import Motion
@@ -154,26 +156,50 @@ class Committee:
         Each member's feature setting and its recognizer fitted on that setting's vectors.
     classes : ndarray, shape (N,)
         Sorted unique labels of the training takes (``classes_``).
+    centred : list of bool, optional
+        Per member, whether it was fitted on vectors centred per subject
+        (:func:`~mocaptensor.features.subject_centering.center_by_subject`); default none.
     """
 
     def __init__(
-        self, fitted: list[tuple[FeatureSpec, MotionRecognizer]], classes: np.ndarray
-    ) -> None:
+        self, fitted: list[tuple[FeatureSpec, MotionRecognizer]], classes: np.ndarray,
+        centred: Sequence[bool] | None = None,
+    ) -> None:  # fmt: skip
         if not fitted:
             raise ValueError("fitted: a committee needs at least one member")
         self.fitted = fitted
         self.classes_ = classes
+        self.centred = [False] * len(fitted) if centred is None else list(centred)
+        if len(self.centred) != len(fitted):
+            raise ValueError(f"centred: expected {len(fitted)} entries, got {len(self.centred)}")
 
-    def predict(self, X: Sequence[Motion] | FeatureCache) -> np.ndarray:
-        """The recognized action of each motion: its one member's answer, or the vote."""
+    def vectors(
+        self, k: int, cache: FeatureCache, subjects: Sequence[Hashable] | None
+    ) -> np.ndarray:  # fmt: skip
+        """Member `k`'s input: the takes' vectors under its setting, centred where it is."""
+        X = cache.vectors(self.fitted[k][0])
+        if not self.centred[k]:
+            return X
+        if subjects is None:
+            raise ValueError(
+                "subjects: this recognizer centres each person's takes on their mean (a "
+                "'.../centred' feature setting), so predict needs subjects=, the performer of "
+                "each query (the queries of one person are recognized together)"
+            )
+        return center_by_subject(X, subjects)
+
+    def predict(
+        self, X: Sequence[Motion] | FeatureCache, subjects: Sequence[Hashable] | None = None
+    ) -> np.ndarray:  # fmt: skip
+        """The recognized action of each motion: its one member's answer, or the vote.
+        `subjects` (the performer of each motion) is needed where a member is centred."""
         from .takes import FeatureCache
 
         cache = X if isinstance(X, FeatureCache) else FeatureCache(X)
         if len(self.fitted) == 1:
-            spec, rec = self.fitted[0]
-            return rec.predict(cache.vectors(spec))
+            return self.fitted[0][1].predict(self.vectors(0, cache, subjects))
         index = {c: k for k, c in enumerate(self.classes_.tolist())}
-        zs = [standardized(aligned(rec.action_scores(cache.vectors(spec)),
+        zs = [standardized(aligned(rec.action_scores(self.vectors(k, cache, subjects)),
                                    rec.classes_.tolist(), index))
-              for spec, rec in self.fitted]  # fmt: skip
+              for k, (_, rec) in enumerate(self.fitted)]  # fmt: skip
         return np.asarray(self.classes_[soft_vote(zs)])
