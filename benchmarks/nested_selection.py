@@ -17,9 +17,11 @@ each method reuses the models those fitted). ``--rules`` (default: every rule of
 selection rule from the same fitted folds (one table row per rule: nested accuracy, its Wilson
 interval, k/n, the folds' inner accuracy, the fraction kept, the mean number of voters), and
 ``--subsets`` repeats that for the candidates of the given methods only (one semicolon-separated
-method list per subset: a smaller grid). ``--peers`` adds
+method list per subset: a smaller grid); where the grid has settings centred per subject
+(``.../centred``), the rows are also given without them. ``--peers`` adds
 scikit-learn's logistic regression and a 300-tree random forest on the ``recognition`` features
-in the same leave-one-subject-out folds (z-scored per fold), in the same run. The real corpora
+in the same leave-one-subject-out folds (z-scored per fold), in the same run, and on the same
+features centred per subject (each subject on its own takes, as the grid's centred settings). The real corpora
 come from MOCAPTENSOR_DATA (default ../shared/data); without them the script says so and exits.
 """
 
@@ -33,6 +35,7 @@ import numpy as np
 
 import mocaptensor as mt
 from mocaptensor.features import FeatureSpec
+from mocaptensor.features.subject_centering import center_by_subject
 from mocaptensor.recognition import selection
 from mocaptensor.recognition.selection import GRID, describe_nested
 from mocaptensor.recognition.selection_rules import RULES
@@ -86,14 +89,17 @@ def _peers(X: np.ndarray, S: list, L: list) -> None:
         "logistic regression": LogisticRegression(max_iter=5000),
         "random forest (300 trees)": RandomForestClassifier(300, random_state=0),
     }
-    for name, clf in peers.items():
-        t = _clock()
-        pred = cross_val_predict(make_pipeline(StandardScaler(), clf), X, L, groups=S,
-                                 cv=LeaveOneGroupOut())  # fmt: skip
-        k, n = int(np.sum(pred == np.asarray(L))), len(L)
-        lo, hi = wilson_interval(k, n)
-        print(f"  peer {name} on recognition features: {100 * k / n:.1f}% [{100 * lo:.1f}, "
-              f"{100 * hi:.1f}] ({k}/{n}; {_since(t)})")  # fmt: skip
+    for centred in (False, True):  # the peers also on the subject-centred features
+        V = center_by_subject(X, S) if centred else X
+        what = "subject-centred recognition" if centred else "recognition"
+        for name, clf in peers.items():
+            t = _clock()
+            pred = cross_val_predict(make_pipeline(StandardScaler(), clf), V, L, groups=S,
+                                     cv=LeaveOneGroupOut())  # fmt: skip
+            k, n = int(np.sum(pred == np.asarray(L))), len(L)
+            lo, hi = wilson_interval(k, n)
+            print(f"  peer {name} on {what} features: {100 * k / n:.1f}% [{100 * lo:.1f}, "
+                  f"{100 * hi:.1f}] ({k}/{n}; {_since(t)})")  # fmt: skip
 
 
 def main() -> None:
@@ -151,7 +157,10 @@ def main() -> None:
     for fold in res.folds:
         print(f"  outer {fold.subject}: {fold.correct}/{fold.queries}, {fold.selection.describe()}")
     rules = args.rules.split(",") if args.rules else list(RULES)
+    plain_settings = set(grid.without_centring().features)
     subsets = [("all methods", None)] + [
+        ("without the centred settings", [c for c in grid.candidates() if c[0] in plain_settings])
+        for _ in ([1] if len(plain_settings) < len(grid.features) else [])] + [
         (f"without {', '.join(args.option)}",
          [c for c in grid.candidates() if c[0] not in args.option])
         for _ in ([1] if args.option else [])] + [

@@ -222,7 +222,11 @@ def test_every_default_candidate_is_a_valid_setting():
     assert sel.grid_for("auto", "auto").rule == sel.GRID.restrict(methods=["pca"]).rule == "vote-1se"
     for f, (kwargs, z) in sel.GRID.features.items():
         FeatureSpec(**kwargs)
-        assert isinstance(z, bool), f
+        assert isinstance(z, bool) or z == "subject", f
+    centred = {f for f, (_, z) in sel.GRID.features.items() if z == "subject"}
+    plain = set(sel.GRID.without_centring().features)
+    assert centred and {f"{f}/centred" for f in plain if sel.GRID.features[f][1]} == centred
+    assert plain | centred == set(sel.GRID.features)
     for m, params in sel.GRID.methods.items():
         assert params["method"] in mt.METHODS, m
 

@@ -137,7 +137,10 @@ def test_centred_choice_needs_the_queries_subjects(gait):
     assert pred.tolist() == ref.predict(center_by_subject(X[test], [S[k] for k in test])).tolist()
 
 
-def test_cross_corpus_centres_each_test_subject_on_all_its_takes(gait):
+def test_cross_corpus_centres_both_sides_on_the_shared_labels(gait, monkeypatch):
+    """Training and test subjects are each centred on their takes of the labels the corpora
+    share, so both means are over the same actions (a test label without a counterpart is
+    neither queried nor part of its subject's mean)."""
     motions, S, L = gait
     people = sorted(set(S))
     tr = [k for k, s in enumerate(S) if s in people[:3]]
@@ -152,14 +155,24 @@ def test_cross_corpus_centres_each_test_subject_on_all_its_takes(gait):
     test = takes(te)
     test = Takes(test.motions, test.subjects,
                  [lab if lab != dropped else "unseen" for lab in test.labels], test.paths)
+    import mocaptensor.recognition.selection_rules as rules
+
+    seen = []  # the subjects of every centring at prediction time
+
+    def spy(X, subjects):
+        seen.append(list(subjects))
+        return center_by_subject(X, subjects)
+
+    monkeypatch.setattr(rules, "center_by_subject", spy)
     res = cross_corpus(takes(tr), test, grid)
-    assert res.unmatched_test == ["unseen"]
+    assert res.unmatched_test == ["unseen"] and res.unmatched_train == [dropped]
     spec = FeatureSpec(**SUMMARY)
     X = np.stack([mt.features(m, spec) for m in motions])
-    fit = [k for k in tr if L[k] != dropped]  # the training takes of the shared labels
+    fit = [k for k in tr if L[k] != dropped]
+    query = [k for k in te if L[k] != dropped]
     ref = mt.MotionRecognizer(method="nearest", normalizer=FeatureNormalizer(spec)).fit(
         center_by_subject(X[fit], [S[k] for k in fit]), [L[k] for k in fit],
         subjects=[S[k] for k in fit])  # fmt: skip
-    every = ref.predict(center_by_subject(X[te], [S[k] for k in te])).tolist()
-    kept = [k for k, lab in enumerate(test.labels) if lab != "unseen"]
-    assert [p for _, _, p in res.predictions] == [every[k] for k in kept]
+    want = ref.predict(center_by_subject(X[query], [S[k] for k in query])).tolist()
+    assert [p for _, _, p in res.predictions] == want
+    assert seen == [[S[k] for k in query]]  # the queries were centred, on exactly these takes

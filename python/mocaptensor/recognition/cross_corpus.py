@@ -189,12 +189,9 @@ def cross_corpus(
             f, m, spec, _normalizer(grid.features[f][1], spec), dict(grid.methods[m]),
             float("nan"), 0, _unique_sorted(fit_subjects), grid=grid,
         )  # fmt: skip
+    # a centred member centres each subject on its takes of the shared labels, on both sides
     committee = choice.fit(fit_cache, fit_labels, fit_subjects)
-    if any(committee.centred):  # each test subject centred on all its takes (no label read)
-        every = committee.predict(FeatureCache(test.motions), list(test.subjects)).tolist()
-        predicted = [every[k] for k in query_takes]
-    else:
-        predicted = committee.predict(query_cache).tolist()
+    predicted = committee.predict(query_cache, [test.subjects[k] for k in query_takes]).tolist()
     truth = [mapped[k] for k in query_takes]
     classes = _label_array(_unique_sorted(shared))
     ci = {c: k for k, c in enumerate(classes.tolist())}

@@ -1,8 +1,9 @@
 """Choosing the feature setting and the method inside the training data (``--features auto``).
 
-:data:`GRID` is the one table of candidates: feature settings (:class:`FeatureSpec` fields and
-whether to z-score per channel) and methods (:class:`MotionRecognizer` parameters, a method of
-:data:`~mocaptensor.recognition.METHODS`). Adding a feature option or a method is one line there.
+:data:`GRID` (:mod:`.grid`) is the one table of candidates: feature settings (:class:`FeatureSpec`
+fields and their normalization: raw, z-scored per channel, or centred per subject and z-scored)
+and methods (:class:`MotionRecognizer` parameters, a method of
+:data:`~mocaptensor.recognition.METHODS`). This module re-exports it and :class:`Grid`.
 
 :func:`select` scores every (feature setting, method) pair by leave-one-subject-out over the
 subjects it is given and makes the choice by the grid's rule (:mod:`.selection_rules`: the best
@@ -20,7 +21,7 @@ that a nested run fits the model of all subjects but p and q once for the outer 
 from __future__ import annotations
 
 import copy
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,11 +29,12 @@ import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 
-from ..features import FeatureNormalizer, FeatureSpec
-from ..features.subject_centering import center_by_subject
+from ..features import FeatureSpec
 from ..features.presets import FEATURE_PRESETS
+from ..features.subject_centering import center_by_subject
 from ..mocap.motion import Motion
 from .estimator import MotionRecognizer, _label_array, _unique_sorted
+from .grid import GRID, Grid, _centred, _normalizer
 from .selection_rules import (
     Committee,
     aligned,
@@ -56,105 +58,6 @@ __all__ = [
     "nested_leave_one_subject_out",
     "select",
 ]
-
-
-@dataclass(frozen=True)
-class Grid:
-    """Candidates of a selection.
-
-    Attributes
-    ----------
-    features : mapping of str to (dict, bool, "subject" or transformer)
-        Setting name -> (:class:`FeatureSpec` keyword arguments, normalization): True z-scores
-        per channel with each training set's statistics (:class:`FeatureNormalizer`), False
-        does not; ``"subject"`` first centres every subject's takes on that subject's mean
-        (:func:`~mocaptensor.features.subject_centering.center_by_subject`, so the queries of a
-        person are recognized together, see :meth:`AutoRecognizer.predict`), then z-scores; an
-        unfitted transformer (``fit(X)``, ``transform(X)``) is used as given.
-    methods : mapping of str to dict
-        Method name -> :class:`MotionRecognizer` keyword arguments (``method`` among them).
-    rule : str, optional
-        How the inner scores make the choice, one of :data:`~.selection_rules.RULES`
-        (default ``"accuracy"``: the single best candidate, ties to the earlier entry).
-    """
-
-    features: Mapping[str, tuple[dict[str, Any], Any]]
-    methods: Mapping[str, dict[str, Any]]
-    rule: str = "accuracy"
-
-    def __post_init__(self) -> None:
-        if not self.features or not self.methods:
-            raise ValueError(
-                f"grid: needs at least one feature setting and one method, got "
-                f"{len(self.features)} and {len(self.methods)}"
-            )
-        for name, entry in self.features.items():
-            if not (isinstance(entry, tuple) and len(entry) == 2 and isinstance(entry[0], dict)):
-                raise ValueError(
-                    f"grid.features[{name!r}]: expected (dict, normalize), got {entry!r}"
-                )
-            FeatureSpec(**entry[0])  # a bad field fails here, naming itself
-        for name, params in self.methods.items():
-            MotionRecognizer(**params)._check_params()
-        check_rule(self.rule)
-
-    def restrict(
-        self, features: Sequence[str] | None = None, methods: Sequence[str] | None = None
-    ) -> Grid:
-        """This grid with only the named feature settings and methods (None: all)."""
-        return Grid(
-            _pick(self.features, features, "features"), _pick(self.methods, methods, "methods"),
-            self.rule,
-        )  # fmt: skip
-
-    def candidates(self) -> list[tuple[str, str]]:
-        """Every (feature setting, method), in grid order (the order that breaks ties)."""
-        return [(f, m) for f in self.features for m in self.methods]
-
-
-def _pick(table: Mapping[str, Any], names: Sequence[str] | None, what: str) -> dict[str, Any]:
-    if names is None:
-        return dict(table)
-    unknown = [n for n in names if n not in table]
-    if unknown:
-        raise ValueError(f"{what}: {unknown[0]!r} is not in the grid (it has {list(table)})")
-    return {n: table[n] for n in names}
-
-
-_T = {"n_frames": 32}  # every trajectory and summary of the grid starts from 32 frames
-_Q, _P, _E, _SV = "quaternion", "positions", "euler", "stats+velocity"
-
-#: The candidates of ``--features auto --method auto`` and their rule: the soft vote of the
-#: candidates within one standard error of the best inner accuracy (``"vote-1se"``; under
-#: nested leave-one-subject-out 100.0% on hdm05_subset and 77.0% on bandai_dataset1, against
-#: 98.3% and 75.2% for the single best, docs/results.md). The best of them, and the single
-#: choice of rule ``"accuracy"``, is the earliest among equals (feature settings first, then
-#: methods), so the settings that held on both shared corpora come first.
-#: Angle trajectories (Euler, quaternion) are left out: in the nested runs of docs/results.md no
-#: fold chose them, and with T in the thousands they took most of the selection's time; a line
-#: such as ``"quaternion/trajectory/z": ({**_T, "representation": _Q}, True)`` adds them back.
-GRID = Grid(
-    features={
-        "recognition": (FEATURE_PRESETS["recognition"][0], FEATURE_PRESETS["recognition"][1]),
-        "positions/stats+velocity/z": ({**_T, "representation": _P, "summary": _SV}, True),
-        "positions/stats/z": ({**_T, "representation": _P, "summary": "stats"}, True),
-        "positions/trajectory/z": ({**_T, "representation": _P}, True),
-        "positions/trajectory": ({**_T, "representation": _P}, False),
-        "positions/stats+velocity": ({**_T, "representation": _P, "summary": _SV}, False),
-        "quaternion/stats/z": ({**_T, "representation": _Q, "summary": "stats"}, True),
-        "quaternion/stats+velocity": ({**_T, "representation": _Q, "summary": _SV}, False),
-        "euler/stats+velocity/z": ({**_T, "representation": _E, "summary": _SV}, True),
-        "euler/stats/z": ({**_T, "representation": _E, "summary": "stats"}, True),
-    },
-    methods={
-        "multilinear": {"method": "multilinear"},
-        "nearest": {"method": "nearest"},
-        "pca": {"method": "pca"},
-        "invariant": {"method": "invariant"},
-        "discriminant": {"method": "discriminant"},
-    },
-    rule="vote-1se",
-)
 
 
 @dataclass
@@ -270,20 +173,6 @@ class Selection:
             f"({k}/{self.inner_queries}, {len(self.subjects)} subjects, "
             f"{len(self.scores)} candidates)"
         )
-
-
-def _normalizer(entry: Any, spec: FeatureSpec) -> Any:
-    """The unfitted normalizer of a grid entry's second field."""
-    if entry is True or _centred(entry):
-        return FeatureNormalizer(spec)
-    if entry is False or entry is None:
-        return None
-    return entry
-
-
-def _centred(entry: Any) -> bool:
-    """Whether a grid entry's second field centres each subject's takes (``"subject"``)."""
-    return isinstance(entry, str) and entry == "subject"
 
 
 class _Search:
