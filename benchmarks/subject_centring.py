@@ -8,7 +8,10 @@ training takes), each on the raw vectors and on the vectors centred per subject 
 the held-out one included, on its own takes: no label read). Part 2 (``--balance METHOD``): the
 same folds with each held-out subject's queries cut to a random part of the actions (all, two
 thirds, one third; three draws per fold for the parts, seed 0), so the held-out person's mean
-is over fewer actions than the training people's; raw against centred, for METHOD. Prints
+is over fewer actions than the training people's; raw against centred on the mean
+(``center_by_subject``) and centred on the offset the recognizer's answers refine
+(``center_by_prediction``, what ``AutoRecognizer`` and the selection do for a held-out person),
+for METHOD. Prints
 k/n and percentages; the real corpora come from MOCAPTENSOR_DATA (without them the script says
 so and exits).
 """
@@ -23,7 +26,11 @@ import numpy as np
 
 import mocaptensor as mt
 from mocaptensor.features import FeatureNormalizer
-from mocaptensor.features.subject_centering import center_by_subject
+from mocaptensor.features.subject_centering import (
+    action_means,
+    center_by_prediction,
+    center_by_subject,
+)
 
 
 def _logistic(X: np.ndarray, S: np.ndarray, L: np.ndarray, spec: mt.FeatureSpec) -> int:
@@ -70,24 +77,30 @@ def main() -> None:
         return
     actions, rng = sorted(set(L)), np.random.default_rng(0)
     print(f"\nheld-out subject with part of the actions, method {args.balance}:")
-    print("| part of the actions | queries | raw | centred |")
-    print("|---|---|---|---|")
+    print("| part of the actions | queries | raw | centred on the mean | centred, refined |")
+    print("|---|---|---|---|---|")
     for part in (1.0, 2 / 3, 1 / 3):
-        hits, q = {"raw": 0, "centred": 0}, 0
+        hits, q = {"raw": 0, "centred": 0, "refined": 0}, 0
         for _ in range(1 if part == 1.0 else 3):
             for p in sorted(set(S)):
                 tr = S != p
                 keep = rng.choice(actions, size=max(2, round(part * len(actions))), replace=False)
                 te = np.flatnonzero((S == p) & np.isin(L, keep))
                 for mode in hits:
-                    fit = center_by_subject(X[tr], S[tr].tolist()) if mode == "centred" else X[tr]
-                    ask = center_by_subject(X[te], S[te].tolist()) if mode == "centred" else X[te]
+                    fit = X[tr] if mode == "raw" else center_by_subject(X[tr], S[tr].tolist())
                     model = mt.MotionRecognizer(method=args.balance, normalizer=FeatureNormalizer(
                         spec)).fit(fit, L[tr].tolist(), subjects=S[tr].tolist())  # fmt: skip
+                    ask = X[te]
+                    if mode == "centred":
+                        ask = center_by_subject(X[te], S[te].tolist())
+                    elif mode == "refined":
+                        means = action_means(fit, L[tr].tolist(), model.classes_.tolist())
+                        ask = center_by_prediction(X[te], S[te].tolist(), means,
+                                                   lambda V: model._best(V)[1][:, 1])  # fmt: skip
                     hits[mode] += int(np.sum(model.predict(ask) == L[te]))
                 q += len(te)
-        print(f"| {part:.2f} | {q} | {100 * hits['raw'] / q:.1f}% | {100 * hits['centred'] / q:.1f}% |",
-              flush=True)  # fmt: skip
+        print(f"| {part:.2f} | {q} | " + " | ".join(f"{100 * h / q:.1f}%" for h in hits.values())
+              + " |", flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -255,10 +255,11 @@ def cmd_recognize(args: argparse.Namespace) -> int:
                 [known.labels[k] for k in keep], [known.paths[k] for k in keep],
             )  # fmt: skip
         files = [read_motion(Path(f), asf=args.asf) for f in args.files]
+        grid, _ = compatible_features(FeatureCache(known.motions), FeatureCache(files), _grid(args))
         # the files' performers are unknown: no setting that centres each subject's takes
-        grid, _ = compatible_features(FeatureCache(known.motions), FeatureCache(files),
-                                      _grid(args).without_centring())  # fmt: skip
-        model = AutoRecognizer(grid).fit(known.motions, known.labels, subjects=known.subjects)
+        grid = grid.without_centring()
+        model = AutoRecognizer(grid, centring=False).fit(
+            known.motions, known.labels, subjects=known.subjects)  # fmt: skip
         chosen = "chosen on the corpus: " if len(grid.candidates()) > 1 else ""
         print(chosen + model.selection_.describe())
         rows = []

@@ -9,12 +9,18 @@ Data: random vectors, and the synthetic gait corpus (5 people x 3 emotions, 2 ta
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pytest
 
 import mocaptensor as mt
 from mocaptensor.features import FeatureNormalizer, FeatureSpec
-from mocaptensor.features.subject_centering import center_by_subject
+from mocaptensor.features.subject_centering import (
+    action_means,
+    center_by_prediction,
+    center_by_subject,
+)
 from mocaptensor.recognition import selection as sel
 from mocaptensor.recognition.cross_corpus import cross_corpus
 from mocaptensor.recognition.takes import FeatureCache, Takes
@@ -61,17 +67,56 @@ def test_bad_inputs_name_themselves():
         center_by_subject(np.ones(6), ["a"] * 6)
 
 
-def test_centred_candidates_are_leave_one_subject_out_of_centred_vectors(gait):
+def _refined(model, X, subjects, train_vectors, train_labels):
+    """The reference of the queries' centring: center_by_prediction with `model`'s answers."""
+    classes = model.classes_.tolist()
+    index = {c: k for k, c in enumerate(classes)}
+    return center_by_prediction(X, subjects, action_means(train_vectors, train_labels, classes),
+                                lambda V: np.array([index[c] for c in model.predict(V)]))
+
+
+def test_prediction_centring_recovers_the_offset_of_a_subject_with_some_actions():
+    """Additive data x = a(action) + b + noise; the subject performed 2 of 6 actions."""
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(6, 8)) * 3.0
+    a -= a.mean(axis=0)  # training action means of centred training vectors
+    b = rng.normal(size=8) * 10.0
+    y = np.array([1, 1, 4, 4, 4])
+    X = a[y] + b + rng.normal(size=(5, 8)) * 0.01
+    calls = []
+
+    def nearest(V):
+        calls.append(1)
+        return np.argmin(((V[:, None, :] - a[None]) ** 2).sum(axis=2), axis=1)
+
+    C = center_by_prediction(X, ["p"] * 5, a, nearest)
+    np.testing.assert_allclose(C, a[y], atol=0.05)  # x - b
+    assert 2 <= len(calls) <= 3  # answers repeat after one refinement
+    M = center_by_subject(X, ["p"] * 5)
+    assert np.abs(M - a[y]).max() > 1.0  # the mean alone is off by mean(a[y]) (can fail)
+    with pytest.raises(ValueError, match=r"means: expected shape \(N, 8\)"):
+        center_by_prediction(X, ["p"] * 5, a[:, :3], nearest)
+
+
+def test_centred_candidates_are_leave_one_subject_out_with_refined_queries(gait):
     motions, S, L = gait
     choice = sel.select(motions, S, L, _grid())
     spec = FeatureSpec(**SUMMARY)
     X = np.stack([mt.features(m, spec) for m in motions])
+    C = center_by_subject(X, S)
     for m in ("multilinear", "nearest"):
-        for name, V in (("z", X), ("z/centred", center_by_subject(X, S))):
-            ref = mt.leave_one_subject_out(V, S, L, method=m, normalizer=FeatureNormalizer(spec))
-            assert choice.scores[(name, m)] == pytest.approx(ref.accuracy, abs=1e-15), (name, m)
-    # centring changed what the candidates see (the test could fail)
-    assert not np.allclose(center_by_subject(X, S), X)
+        ref = mt.leave_one_subject_out(X, S, L, method=m, normalizer=FeatureNormalizer(spec))
+        assert choice.scores[("z", m)] == pytest.approx(ref.accuracy, abs=1e-15), m
+        hits = 0
+        for p in sorted(set(S)):
+            tr = [k for k, s in enumerate(S) if s != p]
+            te = [k for k, s in enumerate(S) if s == p]
+            model = mt.MotionRecognizer(method=m, normalizer=FeatureNormalizer(spec)).fit(
+                C[tr], [L[k] for k in tr], subjects=[S[k] for k in tr])  # fmt: skip
+            Q = _refined(model, X[te], [p] * len(te), C[tr], [L[k] for k in tr])
+            hits += sum(a == L[k] for a, k in zip(model.predict(Q).tolist(), te))
+        assert choice.scores[("z/centred", m)] == pytest.approx(hits / len(S), abs=1e-15), m
+    assert not np.allclose(C, X)  # centring changed what the candidates see (can fail)
 
 
 def test_a_persons_offset_changes_nothing_once_centred(gait):
@@ -84,15 +129,14 @@ def test_a_persons_offset_changes_nothing_once_centred(gait):
     shift[rows] += np.random.default_rng(0).normal(size=X.shape[1]) * X.std(axis=0) * 3
     np.testing.assert_allclose(center_by_subject(shift, S), center_by_subject(X, S),
                                atol=1e-12 * np.abs(shift).max())  # fmt: skip
-    norm = FeatureNormalizer(spec)
-    a = mt.leave_one_subject_out(center_by_subject(shift, S), S, L, method="nearest",
-                                 normalizer=norm)  # fmt: skip
-    b = mt.leave_one_subject_out(center_by_subject(X, S), S, L, method="nearest",
-                                 normalizer=norm)  # fmt: skip
-    assert [p.predicted for p in a.predictions] == [p.predicted for p in b.predictions]
-    raw_a = mt.leave_one_subject_out(shift, S, L, method="nearest", normalizer=norm)
-    raw_b = mt.leave_one_subject_out(X, S, L, method="nearest", normalizer=norm)
-    assert raw_a.accuracy < raw_b.accuracy  # without centring the offset does harm
+    grid = sel.Grid({"z/centred": (SUMMARY, "subject")}, {"nearest": {"method": "nearest"}})
+    a = sel._Search(FeatureCache(motions), S, L, grid)
+    b = sel._Search(FeatureCache(motions), S, L, grid)
+    b.cache.vectors(spec)[:] = shift  # the same takes, person S[0] moved (the cached vectors)
+    others = frozenset(S) - {S[0]}
+    assert not np.allclose(b.cache.vectors(spec), a.cache.vectors(spec))
+    np.testing.assert_array_equal(b.fold("z/centred", "nearest", others, S[0])[0],
+                                  a.fold("z/centred", "nearest", others, S[0])[0])  # fmt: skip
 
 
 def test_the_outer_subjects_takes_never_reach_its_selection(gait):
@@ -128,51 +172,149 @@ def test_centred_choice_needs_the_queries_subjects(gait):
         model.predict(queries)
     with pytest.raises(ValueError, match="centre each subject's takes"):
         model.selection_.recognizer()
+    assert model.score(queries, [L[k] for k in test], subjects=[S[k] for k in test]) == (
+        np.mean(model.predict(queries, subjects=[S[k] for k in test]) == np.array(
+            [L[k] for k in test])))  # fmt: skip
+    plain = sel.AutoRecognizer(sel.Grid({"z": (SUMMARY, True), **grid.features}, grid.methods),
+                               centring=False)  # fmt: skip
+    plain.fit([motions[k] for k in train], [L[k] for k in train], subjects=[S[k] for k in train])
+    assert not plain.selection_.centred and set(plain.selection_.scores) == {("z", "nearest")}
+    assert len(plain.predict(queries[:1])) == 1  # one motion at a time: no subjects needed
     pred = model.predict(queries, subjects=[S[k] for k in test])
     spec = FeatureSpec(**SUMMARY)
     X = np.stack([mt.features(m, spec) for m in motions])
+    C = center_by_subject(X[train], [S[k] for k in train])
     ref = mt.MotionRecognizer(method="nearest", normalizer=FeatureNormalizer(spec)).fit(
-        center_by_subject(X[train], [S[k] for k in train]), [L[k] for k in train],
-        subjects=[S[k] for k in train])  # fmt: skip
-    assert pred.tolist() == ref.predict(center_by_subject(X[test], [S[k] for k in test])).tolist()
+        C, [L[k] for k in train], subjects=[S[k] for k in train])  # fmt: skip
+    Q = _refined(ref, X[test], [S[k] for k in test], C, [L[k] for k in train])
+    assert pred.tolist() == ref.predict(Q).tolist()
+    restored = pickle.loads(pickle.dumps(model))
+    assert restored.predict(queries, subjects=[S[k] for k in test]).tolist() == pred.tolist()
+    old = pickle.loads(pickle.dumps(model.committee_))
+    del old.__dict__["means"]  # as pickled before the attribute existed
+    old = pickle.loads(pickle.dumps(old))
+    assert old.centred == [False]
 
 
-def test_cross_corpus_centres_both_sides_on_the_shared_labels(gait, monkeypatch):
-    """Training and test subjects are each centred on their takes of the labels the corpora
-    share, so both means are over the same actions (a test label without a counterpart is
-    neither queried nor part of its subject's mean)."""
+def test_cross_corpus_centres_each_test_subject_on_all_its_takes(gait, monkeypatch):
+    """Training subjects are centred on their takes of the shared labels (labels known), every
+    test subject on all its takes, a label without counterpart included: no test label read."""
     motions, S, L = gait
     people = sorted(set(S))
     tr = [k for k, s in enumerate(S) if s in people[:3]]
     te = [k for k, s in enumerate(S) if s in people[3:]]
 
-    def takes(rows):
-        return Takes([motions[k] for k in rows], [S[k] for k in rows], [L[k] for k in rows],
+    def takes(rows, labels=None):
+        return Takes([motions[k] for k in rows], [S[k] for k in rows],
+                     [L[k] for k in rows] if labels is None else labels,
                      [f"take{k}" for k in rows])  # fmt: skip
 
-    grid = sel.Grid({"z/centred": (SUMMARY, "subject")}, {"nearest": {"method": "nearest"}})
-    dropped = sorted(set(L))[0]
-    test = takes(te)
-    test = Takes(test.motions, test.subjects,
-                 [lab if lab != dropped else "unseen" for lab in test.labels], test.paths)
     import mocaptensor.recognition.selection_rules as rules
 
     seen = []  # the subjects of every centring at prediction time
 
-    def spy(X, subjects):
+    def spy(X, subjects, *rest):
         seen.append(list(subjects))
-        return center_by_subject(X, subjects)
+        return center_by_prediction(X, subjects, *rest)
 
-    monkeypatch.setattr(rules, "center_by_subject", spy)
-    res = cross_corpus(takes(tr), test, grid)
+    monkeypatch.setattr(rules, "center_by_prediction", spy)
+    grid = sel.Grid({"z/centred": (SUMMARY, "subject")}, {"nearest": {"method": "nearest"}})
+    dropped = sorted(set(L))[0]
+    unseen = [lab if lab != dropped else "unseen" for lab in (L[k] for k in te)]
+    res = cross_corpus(takes(tr), takes(te, unseen), grid)
     assert res.unmatched_test == ["unseen"] and res.unmatched_train == [dropped]
+    assert seen == [[S[k] for k in te]]  # every test take centred, whatever its label
     spec = FeatureSpec(**SUMMARY)
     X = np.stack([mt.features(m, spec) for m in motions])
     fit = [k for k in tr if L[k] != dropped]
-    query = [k for k in te if L[k] != dropped]
+    C = center_by_subject(X[fit], [S[k] for k in fit])
     ref = mt.MotionRecognizer(method="nearest", normalizer=FeatureNormalizer(spec)).fit(
-        center_by_subject(X[fit], [S[k] for k in fit]), [L[k] for k in fit],
-        subjects=[S[k] for k in fit])  # fmt: skip
-    want = ref.predict(center_by_subject(X[query], [S[k] for k in query])).tolist()
-    assert [p for _, _, p in res.predictions] == want
-    assert seen == [[S[k] for k in query]]  # the queries were centred, on exactly these takes
+        C, [L[k] for k in fit], subjects=[S[k] for k in fit])  # fmt: skip
+    every = ref.predict(_refined(ref, X[te], [S[k] for k in te], C, [L[k] for k in fit]))
+    assert [p for _, _, p in res.predictions] == [
+        every[i] for i, lab in enumerate(unseen) if lab != "unseen"]
+    # relabelling a test take changes no other take's answer (the labels are not read)
+    other = list(unseen)
+    j = next(i for i, lab in enumerate(unseen) if lab != "unseen")
+    other[j] = "unseen"
+    again = cross_corpus(takes(tr), takes(te, other), grid)
+    keep = {f"take{te[i]}" for i, lab in enumerate(other) if lab != "unseen"}
+    assert {f: p for f, _, p in again.predictions} == {
+        f: p for f, _, p in res.predictions if f in keep}
+
+
+def test_a_subject_of_one_take_keeps_centring_out_of_its_folds_only(gait):
+    motions, S, L = gait
+    lone = mt.synthesize_gait_corpus(n_people=PEOPLE + 1, seed=12, noise_deg=3.0)[-1]
+    motions, S, L = motions + [lone[2]], S + ["zz-lone"], L + [lone[1]]
+    res = sel.nested_leave_one_subject_out(motions, S, L, _grid())
+    for fold in res.folds:
+        skipped = fold.selection.skipped
+        if fold.subject == "zz-lone":  # its selection never sees it: centring is available
+            assert not skipped, skipped
+        else:  # a training subject of every inner fold: the centred nearest is skipped, saying
+            # why (multilinear is skipped either way: the lone subject lacks two cells)
+            assert ("z", "nearest") not in skipped
+            assert "'zz-lone' has 1 take" in skipped[("z/centred", "nearest")]
+    with pytest.raises(ValueError, match="subjects: entry 1 .* is not hashable"):
+        center_by_subject(np.ones((2, 2)), ["a", ["b"]])
+    with pytest.raises(ValueError, match="got the string 'ab'"):
+        center_by_subject(np.ones((2, 2)), "ab")
+
+
+def test_cross_corpus_with_a_test_subject_of_one_take_drops_the_centred_settings(gait):
+    motions, S, L = gait
+    people = sorted(set(S))
+    tr = [k for k, s in enumerate(S) if s in people[:3]]
+    te = [k for k, s in enumerate(S) if s == people[3]] + [
+        next(k for k, s in enumerate(S) if s == people[4])]  # people[4]: one take
+    grid = sel.Grid({"z": (SUMMARY, True), "z/centred": (SUMMARY, "subject")},
+                    {"nearest": {"method": "nearest"}})  # fmt: skip
+    res = cross_corpus(
+        Takes([motions[k] for k in tr], [S[k] for k in tr], [L[k] for k in tr], [""] * len(tr)),
+        Takes([motions[k] for k in te], [S[k] for k in te], [L[k] for k in te], [""] * len(te)),
+        grid,
+    )  # fmt: skip
+    assert res.selection.features == "z" and "has 1 take" in res.dropped["z/centred"]
+
+
+def test_a_vote_of_centred_and_plain_members_is_the_hand_made_vote(gait):
+    from mocaptensor.recognition import selection_rules as rules
+
+    motions, S, L = gait
+    grid = sel.Grid({"z": (SUMMARY, True), "z/centred": (SUMMARY, "subject")},
+                    {"nearest": {"method": "nearest"}}, "vote-all")  # fmt: skip
+    train = [k for k, s in enumerate(S) if s != S[-1]]
+    test = [k for k, s in enumerate(S) if s == S[-1]]
+    model = sel.AutoRecognizer(grid).fit([motions[k] for k in train], [L[k] for k in train],
+                                         subjects=[S[k] for k in train])  # fmt: skip
+    assert model.committee_.centred == [False, True]
+    pred = model.predict([motions[k] for k in test], subjects=[S[k] for k in test])
+    spec = FeatureSpec(**SUMMARY)
+    X = np.stack([mt.features(m, spec) for m in motions])
+    C = center_by_subject(X[train], [S[k] for k in train])
+    zs = []
+    for fit, centred in ((X[train], False), (C, True)):
+        rec = mt.MotionRecognizer(method="nearest", normalizer=FeatureNormalizer(spec)).fit(
+            fit, [L[k] for k in train], subjects=[S[k] for k in train])  # fmt: skip
+        Q = _refined(rec, X[test], [S[k] for k in test], C, [L[k] for k in train]) if centred \
+            else X[test]
+        index = {c: k for k, c in enumerate(model.classes_.tolist())}
+        zs.append(rules.standardized(rules.aligned(rec.action_scores(Q), rec.classes_.tolist(),
+                                                   index)))  # fmt: skip
+    assert pred.tolist() == model.classes_[rules.soft_vote(zs)].tolist()
+
+
+def test_cli_recognize_auto_leaves_the_centred_settings_out(tmp_path, capsys):
+    from mocaptensor.cli import main
+
+    train = tmp_path / "train"
+    paths = mt.write_corpus(train, n_people=4, seed=0, noise_deg=2.0)
+    query = sorted(paths)[0]
+    rc = main(["recognize", str(query), "--corpus", str(train), "--pattern",
+               "{subject}_{action}.bvh", "--features", "auto", "--method", "nearest"])  # fmt: skip
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    plain = len(sel.GRID.without_centring().features)
+    assert f"{plain} candidates)" in out and "/centred" not in out
+    assert plain < len(sel.GRID.features)

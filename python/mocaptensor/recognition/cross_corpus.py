@@ -13,6 +13,11 @@ to a named joint: none is skeleton-independent. Two corpora can be crossed under
 setting only where its channels have the same names on both (the same skeleton, or a common
 subset of joints chosen with ``include``); settings that differ are dropped from the grid, and
 when none is left the error names the first differing channel.
+
+**Centring.** Under a setting that centres each subject (``.../centred``,
+:mod:`~mocaptensor.features.subject_centering`) the training subjects are centred on their takes
+of the shared labels (their labels are known) and every test subject on all its takes, whatever
+their labels (none is read); with a test subject of a single take those settings are dropped.
 """
 
 from __future__ import annotations
@@ -125,6 +130,21 @@ def compatible_features(
     return Grid(keep, grid.methods, grid.rule), dropped
 
 
+def _centrable(grid: Grid, subjects: Sequence[Hashable], dropped: dict[str, str]) -> Grid:
+    """`grid` without its centred settings when a test subject has a single take (recorded in
+    `dropped`, with why)."""
+    counts: dict[Hashable, int] = {}
+    for s in subjects:
+        counts[s] = counts.get(s, 0) + 1
+    lone = [s for s, n in counts.items() if n < 2]
+    plain = grid.without_centring() if lone else grid
+    for name in grid.features:
+        if name not in plain.features:
+            dropped[name] = (f"test subject {lone[0]!r} has 1 take; a setting that centres each "
+                             "subject's takes needs at least 2")  # fmt: skip
+    return plain
+
+
 def cross_corpus(
     train: Takes,
     test: Takes,
@@ -178,6 +198,7 @@ def cross_corpus(
     fit_cache = FeatureCache([train.motions[k] for k in fit_takes])
     query_cache = FeatureCache([test.motions[k] for k in query_takes])
     grid, dropped = compatible_features(fit_cache, query_cache, grid)
+    grid = _centrable(grid, test.subjects, dropped)
     fit_subjects = [train.subjects[k] for k in fit_takes]
     fit_labels = [train.labels[k] for k in fit_takes]
     if len(grid.candidates()) > 1:
@@ -189,9 +210,12 @@ def cross_corpus(
             f, m, spec, _normalizer(grid.features[f][1], spec), dict(grid.methods[m]),
             float("nan"), 0, _unique_sorted(fit_subjects), grid=grid,
         )  # fmt: skip
-    # a centred member centres each subject on its takes of the shared labels, on both sides
     committee = choice.fit(fit_cache, fit_labels, fit_subjects)
-    predicted = committee.predict(query_cache, [test.subjects[k] for k in query_takes]).tolist()
+    if any(committee.centred):  # each test subject centred on all its takes: no label read
+        every = committee.predict(FeatureCache(test.motions), list(test.subjects)).tolist()
+        predicted = [every[k] for k in query_takes]
+    else:
+        predicted = committee.predict(query_cache).tolist()
     truth = [mapped[k] for k in query_takes]
     classes = _label_array(_unique_sorted(shared))
     ci = {c: k for k, c in enumerate(classes.tolist())}

@@ -21,6 +21,20 @@ from .selection_rules import check_rule
 __all__ = ["GRID", "Grid"]
 
 
+def _normalizer(entry: Any, spec: FeatureSpec) -> Any:
+    """The unfitted normalizer of a grid entry's second field."""
+    if entry is True or _centred(entry):
+        return FeatureNormalizer(spec)
+    if entry is False or entry is None:
+        return None
+    return entry
+
+
+def _centred(entry: Any) -> bool:
+    """Whether a grid entry's second field centres each subject's takes (``"subject"``)."""
+    return isinstance(entry, str) and entry == "subject"
+
+
 @dataclass(frozen=True)
 class Grid:
     """Candidates of a selection.
@@ -57,6 +71,13 @@ class Grid:
                     f"grid.features[{name!r}]: expected (dict, normalize), got {entry!r}"
                 )
             FeatureSpec(**entry[0])  # a bad field fails here, naming itself
+            norm = entry[1]
+            if not (norm is None or isinstance(norm, bool) or _centred(norm) or (
+                    hasattr(norm, "fit") and hasattr(norm, "transform"))):  # fmt: skip
+                raise ValueError(
+                    f"grid.features[{name!r}]: normalization must be True, False, None, "
+                    f"'subject' or a transformer (fit, transform), got {norm!r}"
+                )
         for name, params in self.methods.items():
             MotionRecognizer(**params)._check_params()
         check_rule(self.rule)
@@ -97,15 +118,14 @@ _T = {"n_frames": 32}  # every trajectory and summary of the grid starts from 32
 _Q, _P, _E, _SV = "quaternion", "positions", "euler", "stats+velocity"
 
 #: The candidates of ``--features auto --method auto`` and their rule: the soft vote of the
-#: candidates within one standard error of the best inner accuracy (``"vote-1se"``; under
-#: nested leave-one-subject-out 100.0% on hdm05_subset and 77.0% on bandai_dataset1, against
-#: 98.3% and 75.2% for the single best, docs/results.md). The best of them, and the single
-#: choice of rule ``"accuracy"``, is the earliest among equals (feature settings first, then
-#: methods), so the settings that held on both shared corpora come first.
+#: candidates within one standard error of the best inner accuracy (``"vote-1se"``). The best
+#: of them, and the single choice of rule ``"accuracy"``, is the earliest among equals (feature
+#: settings first, then methods), so the settings that held on both shared corpora come first.
 #: Every z-scored setting also comes centred per subject (``.../centred``, normalization
 #: ``"subject"``: :mod:`~mocaptensor.features.subject_centering`), which recognizes a person's
-#: queries together; nested, the grid with them gave 100.0% on hdm05_subset (unchanged) and
-#: 86.7% on bandai_dataset1 (was 77.0%).
+#: queries together. Under nested leave-one-subject-out (docs/results.md) these 85 candidates
+#: give 100.0% on hdm05_subset and 84.2% on bandai_dataset1 (the single best: 98.3% and
+#: 85.5%); without the centred settings 100.0% and 77.0%.
 #: Angle trajectories (Euler, quaternion) are left out: in the nested runs of docs/results.md no
 #: fold chose them, and with T in the thousands they took most of the selection's time; a line
 #: such as ``"quaternion/trajectory/z": ({**_T, "representation": _Q}, True)`` adds them back.
@@ -133,17 +153,3 @@ GRID = Grid(
     },
     rule="vote-1se",
 )
-
-
-def _normalizer(entry: Any, spec: FeatureSpec) -> Any:
-    """The unfitted normalizer of a grid entry's second field."""
-    if entry is True or _centred(entry):
-        return FeatureNormalizer(spec)
-    if entry is False or entry is None:
-        return None
-    return entry
-
-
-def _centred(entry: Any) -> bool:
-    """Whether a grid entry's second field centres each subject's takes (``"subject"``)."""
-    return isinstance(entry, str) and entry == "subject"

@@ -31,7 +31,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ..features import FeatureSpec
 from ..features.presets import FEATURE_PRESETS
-from ..features.subject_centering import center_by_subject
+from ..features.subject_centering import action_means, center_by_prediction, center_by_subject
 from ..mocap.motion import Motion
 from .estimator import MotionRecognizer, _label_array, _unique_sorted
 from .grid import GRID, Grid, _centred, _normalizer
@@ -136,7 +136,7 @@ class Selection:
         """Every member fitted on these takes (:class:`~.selection_rules.Committee`); a member
         whose setting centres each subject (``"subject"``) is fitted on centred vectors."""
         cache = _cache(motions)
-        fitted, centred = [], []
+        fitted, means = [], []
         for f, m in self.voters:
             if self.grid is None or (f, m) == (self.features, self.method):
                 spec, norm, params = self.spec, self.normalizer, self.params
@@ -144,11 +144,12 @@ class Selection:
                 spec = FeatureSpec(**self.grid.features[f][0])
                 norm, params = _normalizer(self.grid.features[f][1], spec), self.grid.methods[m]
             model = MotionRecognizer(**params, normalizer=copy.deepcopy(norm))
-            centred.append(self._centres(f))
             X = cache.vectors(spec)
-            X = center_by_subject(X, list(subjects)) if centred[-1] else X
+            X = center_by_subject(X, list(subjects)) if self._centres(f) else X
             fitted.append((spec, model.fit(X, list(labels), subjects=list(subjects))))
-        return Committee(fitted, _label_array(_unique_sorted(labels)), centred)
+            means.append(action_means(X, list(labels), model.classes_.tolist())
+                         if self._centres(f) else None)  # fmt: skip
+        return Committee(fitted, _label_array(_unique_sorted(labels)), means)
 
     def _centres(self, f: str) -> bool:
         return self.grid is not None and _centred(self.grid.features[f][1])
@@ -217,8 +218,21 @@ class _Search:
         if not _centred(self.grid.features[f][1]):
             return X
         if f not in self._centred:
-            self._centred[f] = center_by_subject(X, self.subjects)
+            C = np.full(X.shape, np.nan)  # a subject of one take cannot be centred: NaN rows
+            for rows in self.rows.values():  # (no fold uses them: see _uncentrable)
+                if len(rows) > 1:
+                    C[rows] = center_by_subject(X[rows], [0] * len(rows))
+            self._centred[f] = C
         return self._centred[f]
+
+    def _uncentrable(self, f: str, subjects: Sequence[Hashable]) -> str | None:
+        """Why setting `f` cannot use these subjects' takes (one of them has a single take and
+        `f` centres each subject), or None."""
+        if not _centred(self.grid.features[f][1]):
+            return None
+        lone = [s for s in subjects if len(self.rows[s]) < 2]
+        return (f"subjects: subject {lone[0]!r} has 1 take; setting {f!r} centres each "
+                "subject's takes on their mean, which needs at least 2") if lone else None  # fmt: skip
 
     def _train_rows(self, train: frozenset) -> np.ndarray:
         return np.sort(np.concatenate([self.rows[s] for s in train]))
@@ -226,6 +240,9 @@ class _Search:
     def model(self, f: str, m: str, train: frozenset) -> MotionRecognizer | str:
         """The candidate fitted on the takes of `train`, or why it cannot be."""
         key = (f, m, train)
+        why = self._uncentrable(f, sorted(train, key=str))
+        if why is not None:
+            return why
         if key not in self._models:
             spec = self.spec(f)
             rows = self._train_rows(train)
@@ -240,6 +257,23 @@ class _Search:
                 self._models[key] = str(e)
         return self._models[key]
 
+    def _queries(
+        self, f: str, model: MotionRecognizer, train: frozenset, test: Hashable
+    ) -> np.ndarray:  # fmt: skip
+        """`test`'s vectors as `model` sees them: centred with the offset its answers refine
+        where `f` centres (as :class:`Committee` does for new people), else as they are."""
+        if not _centred(self.grid.features[f][1]):
+            return self.vectors(f)[self.rows[test]]
+        why = self._uncentrable(f, [test])
+        if why is not None:
+            raise ValueError(why)
+        rows = self._train_rows(train)
+        means = action_means(self.vectors(f)[rows], [self.labels[k] for k in rows],
+                             model.classes_.tolist())  # fmt: skip
+        queries = self.cache.vectors(self.spec(f))[self.rows[test]]
+        return center_by_prediction(queries, [test] * len(queries), means,
+                                    lambda V: model._best(V)[1][:, 1])  # fmt: skip
+
     def fold(
         self, f: str, m: str, train: frozenset, test: Hashable
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -249,7 +283,7 @@ class _Search:
             model = self.model(f, m, train)
             if isinstance(model, str):
                 raise ValueError(model)
-            X = self.vectors(f)[self.rows[test]]
+            X = self._queries(f, model, train, test)
             raw, best = model._best(X)
             pred = np.asarray(model.classes_)[best[:, 1]]
             near = [model.subjects_.tolist()[i] if i >= 0 else None for i in best[:, 0]]
@@ -474,6 +508,10 @@ class AutoRecognizer(ClassifierMixin, BaseEstimator):
     ----------
     grid : Grid, optional
         The candidates (default :data:`GRID`).
+    centring : bool, optional
+        Keep the grid's settings that centre each subject's takes (default True). Such a
+        choice recognizes a person's motions together and needs ``subjects=`` in
+        :meth:`predict`; False leaves them out, for motions recognized one at a time.
 
     Attributes
     ----------
@@ -482,7 +520,9 @@ class AutoRecognizer(ClassifierMixin, BaseEstimator):
     spec_ : FeatureSpec
         The chosen feature setting (of the best member, for a vote).
     recognizer_ : MotionRecognizer
-        The chosen method fitted on the training takes' features (the best member's).
+        The best member fitted on the training takes' features under ``spec_`` (centred per
+        subject where ``selection_.centred``: then feed it through :meth:`predict`, which
+        centres the queries, not raw vectors).
     committee_ : Committee
         Every member fitted (one, or the voters of a soft vote): it answers :meth:`predict`.
     classes_ : ndarray
@@ -491,11 +531,15 @@ class AutoRecognizer(ClassifierMixin, BaseEstimator):
     Examples
     --------
     >>> model = AutoRecognizer().fit(motions, labels, subjects=subjects)  # doctest: +SKIP
-    >>> model.selection_.describe(), model.predict(new_motions)          # doctest: +SKIP
+    >>> model.selection_.describe()                                     # doctest: +SKIP
+    >>> model.predict(new_motions, subjects=their_performers)           # doctest: +SKIP
+    >>> AutoRecognizer(centring=False).fit(motions, labels, subjects=subjects).predict(
+    ...     [one_motion])                                               # doctest: +SKIP
     """
 
-    def __init__(self, grid: Grid | None = None) -> None:
+    def __init__(self, grid: Grid | None = None, centring: bool = True) -> None:
         self.grid = grid
+        self.centring = centring
 
     def fit(
         self, X: Sequence[Motion] | FeatureCache, y: Sequence[Hashable], *,
@@ -509,29 +553,42 @@ class AutoRecognizer(ClassifierMixin, BaseEstimator):
             ``self``.
         """
         cache = _cache(X)
-        self.selection_ = select(cache, subjects, y, self.grid)
+        grid = GRID if self.grid is None else self.grid
+        self.selection_ = select(cache, subjects, y,
+                                 grid if self.centring else grid.without_centring())  # fmt: skip
         self.committee_ = self.selection_.fit(cache, y, subjects)
         self.spec_, self.recognizer_ = self.committee_.fitted[0]
         self.classes_ = self.committee_.classes_
         return self
 
     def predict(
-        self, X: Sequence[Motion] | FeatureCache, subjects: Sequence[Hashable] | None = None
+        self, X: Sequence[Motion] | FeatureCache, *, subjects: Sequence[Hashable] | None = None
     ) -> np.ndarray:  # fmt: skip
         """The recognized action of each motion (entries of ``classes_``).
 
         `subjects` names the performer of each motion; it is needed when the choice centres
-        each subject's takes (``selection_.centred``): each person's motions are then centred on
-        their own mean and recognized together (:mod:`~mocaptensor.features.subject_centering`).
+        each subject's takes (``selection_.centred``): each person's motions are then centred
+        together, on the offset the answers refine (:mod:`~mocaptensor.features.subject_centering`).
         """
         check_is_fitted(self, "committee_")
         return self.committee_.predict(_cache(X), subjects)
 
+    def score(
+        self, X: Sequence[Motion] | FeatureCache, y: Sequence[Hashable], sample_weight: Any = None,
+        *, subjects: Sequence[Hashable] | None = None,
+    ) -> float:  # fmt: skip
+        """Accuracy of :meth:`predict` on `X` against `y` (`subjects` as there)."""
+        from sklearn.metrics import accuracy_score
+
+        return float(accuracy_score(y, self.predict(X, subjects=subjects),
+                                    sample_weight=sample_weight))  # fmt: skip
+
     def predict_subject(
-        self, X: Sequence[Motion] | FeatureCache, subjects: Sequence[Hashable] | None = None
+        self, X: Sequence[Motion] | FeatureCache, *, subjects: Sequence[Hashable] | None = None
     ) -> np.ndarray:  # fmt: skip
         """The training subject each motion is most like, by the best member (see
-        :class:`MotionRecognizer`; `subjects` as in :meth:`predict`)."""
+        :class:`MotionRecognizer`; `subjects` as in :meth:`predict`; for a centred member the
+        person's own offset is removed first, so this says little about who it is)."""
         check_is_fitted(self, "committee_")
         return self.recognizer_.predict_subject(self.committee_.vectors(0, _cache(X), subjects))
 

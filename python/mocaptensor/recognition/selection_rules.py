@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..features.subject_centering import center_by_subject
+from ..features.subject_centering import center_by_prediction
 
 if TYPE_CHECKING:
     from ..features import FeatureSpec
@@ -156,29 +156,43 @@ class Committee:
         Each member's feature setting and its recognizer fitted on that setting's vectors.
     classes : ndarray, shape (N,)
         Sorted unique labels of the training takes (``classes_``).
-    centred : list of bool, optional
-        Per member, whether it was fitted on vectors centred per subject
-        (:func:`~mocaptensor.features.subject_centering.center_by_subject`); default none.
+    means : list of (ndarray or None), optional
+        Per member fitted on vectors centred per subject
+        (:func:`~mocaptensor.features.subject_centering.center_by_subject`), the action means
+        of those vectors in its ``classes_`` order; None for the others (default: all None).
     """
 
     def __init__(
         self, fitted: list[tuple[FeatureSpec, MotionRecognizer]], classes: np.ndarray,
-        centred: Sequence[bool] | None = None,
+        means: Sequence[np.ndarray | None] | None = None,
     ) -> None:  # fmt: skip
         if not fitted:
             raise ValueError("fitted: a committee needs at least one member")
         self.fitted = fitted
         self.classes_ = classes
-        self.centred = [False] * len(fitted) if centred is None else list(centred)
-        if len(self.centred) != len(fitted):
-            raise ValueError(f"centred: expected {len(fitted)} entries, got {len(self.centred)}")
+        self.means = [None] * len(fitted) if means is None else list(means)
+        if len(self.means) != len(fitted):
+            raise ValueError(f"means: expected {len(fitted)} entries, got {len(self.means)}")
+
+    def __setstate__(self, state: dict) -> None:
+        """A committee pickled before ``means`` existed has no centred member."""
+        state.setdefault("means", [None] * len(state["fitted"]))
+        self.__dict__.update(state)
+
+    @property
+    def centred(self) -> list[bool]:
+        """Per member, whether it centres each subject's takes."""
+        return [m is not None for m in self.means]
 
     def vectors(
         self, k: int, cache: FeatureCache, subjects: Sequence[Hashable] | None
     ) -> np.ndarray:  # fmt: skip
-        """Member `k`'s input: the takes' vectors under its setting, centred where it is."""
+        """Member `k`'s input: the takes' vectors under its setting; where it is centred, each
+        subject's takes centred on the offset its answers refine
+        (:func:`~mocaptensor.features.subject_centering.center_by_prediction`)."""
         X = cache.vectors(self.fitted[k][0])
-        if not self.centred[k]:
+        means = self.means[k]
+        if means is None:
             return X
         if subjects is None:
             raise ValueError(
@@ -186,7 +200,8 @@ class Committee:
                 "'.../centred' feature setting), so predict needs subjects=, the performer of "
                 "each query (the queries of one person are recognized together)"
             )
-        return center_by_subject(X, subjects)
+        rec = self.fitted[k][1]
+        return center_by_prediction(X, subjects, means, lambda V: rec._best(V)[1][:, 1])
 
     def predict(
         self, X: Sequence[Motion] | FeatureCache, subjects: Sequence[Hashable] | None = None
@@ -196,6 +211,9 @@ class Committee:
         from .takes import FeatureCache
 
         cache = X if isinstance(X, FeatureCache) else FeatureCache(X)
+        if subjects is not None and len(subjects) != len(cache):
+            raise ValueError(f"subjects: expected one entry per motion ({len(cache)}), got "
+                             f"{len(subjects)}")  # fmt: skip
         if len(self.fitted) == 1:
             return self.fitted[0][1].predict(self.vectors(0, cache, subjects))
         index = {c: k for k, c in enumerate(self.classes_.tolist())}
