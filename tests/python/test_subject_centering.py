@@ -58,6 +58,32 @@ def test_centring_is_the_group_mean_removed():
         np.testing.assert_allclose(C[rows].mean(axis=0) / scale, 0.0, atol=1e-14)
 
 
+def test_labelled_centring_fits_the_additive_model_of_unbalanced_subjects():
+    """x = a(action) + b(subject), no noise; each subject performed a different part of the
+    actions (one twice). With the labels every row becomes a(its action) + one constant; the
+    subjects' means alone leave each subject off by the mean of its own actions."""
+    rng = np.random.default_rng(9)
+    a = rng.normal(size=(5, 6))
+    b = rng.normal(size=(4, 6)) * 20.0
+    cells = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (1, 3), (1, 3), (2, 0), (2, 4), (2, 3),
+             (3, 0), (3, 1), (3, 2), (3, 3), (3, 4)]
+    S = [f"s{i}" for i, _ in cells]
+    L = [f"a{j}" for _, j in cells]
+    X = np.stack([a[j] + b[i] for i, j in cells])
+    C = center_by_subject(X, S, L)
+    shift = C[0] - a[cells[0][1]]
+    np.testing.assert_allclose(C - shift, a[[j for _, j in cells]], atol=1e-9)
+    M = center_by_subject(X, S)
+    assert np.abs(M - M[0] + a[cells[0][1]] - a[[j for _, j in cells]]).max() > 0.1  # can fail
+    # balanced (every subject every action once): the labels change nothing, to the bit
+    full = [(i, j) for i in range(4) for j in range(5)]
+    Y = np.stack([a[j] + b[i] + rng.normal(size=6) * 0.1 for i, j in full])
+    Sf, Lf = [f"s{i}" for i, _ in full], [f"a{j}" for _, j in full]
+    assert np.array_equal(center_by_subject(Y, Sf, Lf), center_by_subject(Y, Sf))
+    with pytest.raises(ValueError, match=r"labels: expected one entry per row of X \(20\)"):
+        center_by_subject(Y, Sf, Lf[:-1])
+
+
 def test_bad_inputs_name_themselves():
     with pytest.raises(ValueError, match=r"subject 'b' has 1 take"):
         center_by_subject(np.ones((3, 2)), ["a", "a", "b"])

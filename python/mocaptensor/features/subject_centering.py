@@ -16,7 +16,8 @@ Two estimates of the offset:
 - :func:`center_by_subject`, the subject's mean: exact when the subject's takes cover the
   actions in the same proportions as everyone's (the training people of a leave-one-subject-out
   corpus do). A subject who performed only some of the actions is shifted by the difference of
-  the two action means.
+  the two action means; with the labels (the training side) it fits the additive model instead,
+  which is exact either way.
 - :func:`center_by_prediction`, for the people to recognize: start from the mean, recognize,
   then take the offset as the mean of ``x - c(recognized action)`` (``c`` the training action
   means of the centred training takes), and repeat until the answers stop changing (hard-
@@ -40,10 +41,23 @@ __all__ = ["action_means", "center_by_prediction", "center_by_subject"]
 
 #: Most rounds of :func:`center_by_prediction` (it stops earlier once the answers repeat).
 MAX_ROUNDS = 10
+#: Most rounds of the additive fit of :func:`center_by_subject` with labels.
+FIT_ROUNDS = 200
 
 
-def center_by_subject(X: ArrayLike, subjects: Sequence[Hashable]) -> np.ndarray:
-    """Each row of `X` minus the mean of the rows of the same subject.
+def center_by_subject(
+    X: ArrayLike, subjects: Sequence[Hashable], labels: Sequence[Hashable] | None = None
+) -> np.ndarray:  # fmt: skip
+    """Each row of `X` minus its subject's offset: the mean of that subject's rows, or, with
+    `labels`, the offset of the additive model fitted by least squares.
+
+    With `labels` (the training side, whose actions are known) the offsets ``b`` and the action
+    means ``a`` of ``x = a(label) + b(subject)`` are fitted by alternating means (``a`` from
+    ``x - b``, ``b`` from ``x - a``, starting from the subjects' means) until ``b`` moves by
+    less than 1e-12 of the data's scale, at most :data:`FIT_ROUNDS` rounds. When every subject
+    performed every action equally often this is the subject's mean, unchanged to the bit (the
+    first round moves nothing); when some did not, it is what the mean cannot be: the offset
+    of the person, not of the actions that person happened to perform.
 
     Parameters
     ----------
@@ -51,6 +65,8 @@ def center_by_subject(X: ArrayLike, subjects: Sequence[Hashable]) -> np.ndarray:
         Feature vectors, finite.
     subjects : sequence of hashable, length n_takes
         The performer of each row.
+    labels : sequence of hashable, length n_takes, optional
+        The action of each row (None: centre on the subjects' means).
 
     Returns
     -------
@@ -70,9 +86,37 @@ def center_by_subject(X: ArrayLike, subjects: Sequence[Hashable]) -> np.ndarray:
            [ 1.,  1.]])
     """
     A, groups = _groups(X, subjects)
-    for rows in groups.values():
-        A[rows] -= A[rows].mean(axis=0)
+    b = {s: A[rows].mean(axis=0) for s, rows in groups.items()}
+    if labels is not None:
+        b = _additive_offsets(A, groups, list(labels), b)
+    for s, rows in groups.items():
+        A[rows] -= b[s]
     return A
+
+
+def _additive_offsets(A: np.ndarray, groups: dict, labels: list, b: dict) -> dict:
+    """The subjects' offsets of ``x = a(label) + b(subject)`` by alternating means from `b`."""
+    if len(labels) != A.shape[0]:
+        raise ValueError(f"labels: expected one entry per row of X ({A.shape[0]}), got "
+                         f"{len(labels)}")  # fmt: skip
+    actions: dict[Hashable, list[int]] = {}
+    for k, c in enumerate(labels):
+        actions.setdefault(c, []).append(k)
+    scale = float(np.abs(A).max()) if A.size else 0.0
+    who = np.empty(A.shape[0], dtype=np.int64)
+    order = list(groups)
+    for i, s in enumerate(order):
+        who[groups[s]] = i
+    B = np.stack([b[s] for s in order])
+    for _ in range(FIT_ROUNDS):
+        R = A - B[who]
+        a = {c: R[rows].mean(axis=0) for c, rows in actions.items()}
+        Ra = A - np.stack([a[c] for c in labels])
+        new = np.stack([Ra[groups[s]].mean(axis=0) for s in order])
+        if np.abs(new - B).max() <= 1e-12 * scale:
+            break  # converged: keep B as it is (the subjects' means when balanced)
+        B = new
+    return {s: B[i] for i, s in enumerate(order)}
 
 
 def action_means(X: ArrayLike, labels: Sequence[Hashable], classes: Sequence[Hashable]

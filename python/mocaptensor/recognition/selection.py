@@ -145,7 +145,7 @@ class Selection:
                 norm, params = _normalizer(self.grid.features[f][1], spec), self.grid.methods[m]
             model = MotionRecognizer(**params, normalizer=copy.deepcopy(norm))
             X = cache.vectors(spec)
-            X = center_by_subject(X, list(subjects)) if self._centres(f) else X
+            X = center_by_subject(X, list(subjects), list(labels)) if self._centres(f) else X
             fitted.append((spec, model.fit(X, list(labels), subjects=list(subjects))))
             means.append(action_means(X, list(labels), model.classes_.tolist())
                          if self._centres(f) else None)  # fmt: skip
@@ -206,24 +206,20 @@ class _Search:
         self._models: dict[tuple, MotionRecognizer | str] = {}
         self._folds: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._z: dict[tuple, np.ndarray] = {}  # standardized action scores of every fold
-        self._centred: dict[str, np.ndarray] = {}
 
     def spec(self, f: str) -> FeatureSpec:
         return FeatureSpec(**self.grid.features[f][0])
 
-    def vectors(self, f: str) -> np.ndarray:
-        """Every take's vector under setting `f`; centred per subject where `f` says so (each
-        subject on its own takes only, so no fold sees another subject's)."""
-        X = self.cache.vectors(self.spec(f))
-        if not _centred(self.grid.features[f][1]):
-            return X
-        if f not in self._centred:
-            C = np.full(X.shape, np.nan)  # a subject of one take cannot be centred: NaN rows
-            for rows in self.rows.values():  # (no fold uses them: see _uncentrable)
-                if len(rows) > 1:
-                    C[rows] = center_by_subject(X[rows], [0] * len(rows))
-            self._centred[f] = C
-        return self._centred[f]
+    def training(self, f: str, train: frozenset) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, vectors) of the takes of `train` under setting `f`; centred per subject where
+        `f` says so, by the additive model fitted on these takes and their labels only (so no
+        fold's training side sees a subject outside it)."""
+        rows = self._train_rows(train)
+        X = self.cache.vectors(self.spec(f))[rows]
+        if _centred(self.grid.features[f][1]):
+            X = center_by_subject(X, [self.subjects[k] for k in rows],
+                                  [self.labels[k] for k in rows])  # fmt: skip
+        return rows, X
 
     def _uncentrable(self, f: str, subjects: Sequence[Hashable]) -> str | None:
         """Why setting `f` cannot use these subjects' takes (one of them has a single take and
@@ -245,8 +241,7 @@ class _Search:
             return why
         if key not in self._models:
             spec = self.spec(f)
-            rows = self._train_rows(train)
-            X = self.vectors(f)[rows]
+            rows, X = self.training(f, train)
             rec = MotionRecognizer(**self.grid.methods[m], normalizer=_normalizer(
                 self.grid.features[f][1], spec))  # fmt: skip
             try:
@@ -262,15 +257,14 @@ class _Search:
     ) -> np.ndarray:  # fmt: skip
         """`test`'s vectors as `model` sees them: centred with the offset its answers refine
         where `f` centres (as :class:`Committee` does for new people), else as they are."""
+        queries = self.cache.vectors(self.spec(f))[self.rows[test]]
         if not _centred(self.grid.features[f][1]):
-            return self.vectors(f)[self.rows[test]]
+            return queries
         why = self._uncentrable(f, [test])
         if why is not None:
             raise ValueError(why)
-        rows = self._train_rows(train)
-        means = action_means(self.vectors(f)[rows], [self.labels[k] for k in rows],
-                             model.classes_.tolist())  # fmt: skip
-        queries = self.cache.vectors(self.spec(f))[self.rows[test]]
+        rows, X = self.training(f, train)
+        means = action_means(X, [self.labels[k] for k in rows], model.classes_.tolist())
         return center_by_prediction(queries, [test] * len(queries), means,
                                     lambda V: model._best(V)[1][:, 1])  # fmt: skip
 
