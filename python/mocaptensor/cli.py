@@ -273,6 +273,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     check_outputs(args)
     if cli_auto.wants(args) or args.corpus is None:  # auto selection, or cross-corpus
         return cli_auto.cmd_evaluate(args)
+    if not args.centring:  # only the auto grid has settings that centre: refused, not ignored
+        return cli_auto._usage("--no-centring: only with --features auto (fixed features do not "
+                               "centre)")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp, report_to_stderr(args.json), \
             cluster_of(args) as args.client:  # fmt: skip
         corpus, _ = _load(args.corpus, args, Path(tmp))
@@ -555,6 +558,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--train", metavar="CORPUS", help="cross-corpus: fit on this corpus (a "
                    "name or folder, NAME:SUBJECT,... for some subjects) and score on --test")
     e.add_argument("--test", metavar="CORPUS", help="cross-corpus: the corpus to score")
+    e.add_argument("--no-centring", dest="centring", action="store_false",
+                   help="with --features auto: leave out the settings that centre each "
+                   "person's takes on their offset (for test people who performed only a few "
+                   "of the actions, docs/results.md)")  # fmt: skip
     e.add_argument("--map", nargs="+", metavar="TEST=TRAIN", help="cross-corpus: a test "
                    "label's name in the training corpus (labels match by name otherwise)")
     e.add_argument("--out", default="evaluate-output",

@@ -103,7 +103,8 @@ def _grid(args: argparse.Namespace) -> Grid:
     else:
         methods = {args.method: {"method": args.method, "criterion": args.criterion,
                                  "path": args.path}}  # fmt: skip
-    return Grid(features, methods, GRID.rule)
+    grid = Grid(features, methods, GRID.rule)
+    return grid if getattr(args, "centring", True) else grid.without_centring()
 
 
 def _names(labels: list) -> str:

@@ -84,6 +84,67 @@ def test_labelled_centring_fits_the_additive_model_of_unbalanced_subjects():
         center_by_subject(Y, Sf, Lf[:-1])
 
 
+def _lstsq_offsets(X, S, L):
+    """The reference: least squares on the subject + action indicator design, directly."""
+    subjects, actions = sorted(set(S)), sorted(set(L))
+    design = np.zeros((len(S), len(subjects) + len(actions)))
+    for k, (s, a) in enumerate(zip(S, L)):
+        design[k, subjects.index(s)] = design[k, len(subjects) + actions.index(a)] = 1.0
+    coef = np.linalg.lstsq(design, X, rcond=None)[0]
+    return X - coef[[subjects.index(s) for s in S]]
+
+
+@pytest.mark.parametrize("magnitude", [1e-150, 1.0, 1e150])
+def test_labelled_centring_is_the_least_squares_fit(magnitude):
+    """A chain of 20 subjects (subject i did actions i and i+1, some twice): the design that
+    alternating means converge on slowest; plus noise. Equal to least squares up to one
+    constant vector (where the constant goes is a convention)."""
+    rng = np.random.default_rng(4)
+    cells = [(i, j) for i in range(20) for j in (i, i + 1)] + [(3, 4), (7, 7), (12, 13)]
+    S, L = [f"s{i:02d}" for i, _ in cells], [f"a{j:02d}" for _, j in cells]
+    X = (rng.normal(size=(len(cells), 5)) + rng.normal(size=(20, 5))[[i for i, _ in cells]]
+         * 30) * magnitude  # fmt: skip
+    C, ref = center_by_subject(X, S, L), _lstsq_offsets(X, S, L)
+    gap = C - ref
+    np.testing.assert_allclose(gap, np.broadcast_to(gap[0], gap.shape), rtol=0,
+                               atol=1e-9 * magnitude)  # fmt: skip
+    # two groups that share no action: each fitted alone
+    S2, L2 = S[:6] + ["t1", "t1", "t2", "t2"], L[:6] + ["b1", "b2", "b1", "b2"]
+    Y = rng.normal(size=(10, 3)) * magnitude
+    Y[6:] += 100.0 * magnitude
+    C2 = center_by_subject(Y, S2, L2)
+    np.testing.assert_allclose(C2[6:], center_by_subject(Y[6:], S2[6:], L2[6:]),
+                               rtol=1e-12, atol=1e-12 * magnitude)  # fmt: skip
+    assert np.abs(C2[6:].mean(axis=0)).max() < 1e-9 * magnitude  # its own rows' mean
+
+
+def test_prediction_centring_without_a_fixed_point_keeps_the_best_fitting_state():
+    rng = np.random.default_rng(2)
+    means = rng.normal(size=(3, 4))
+    X = means[[0, 1, 2, 0]] + 5.0
+    calls = []
+
+    def flip(V):  # answers that alternate forever: no fixed point
+        calls.append(1)
+        return np.array([0, 1, 2, 0]) if len(calls) % 2 else np.array([1, 1, 1, 1])
+
+    C = center_by_prediction(X, ["p"] * 4, means, flip, max_rounds=6)
+    assert len(calls) == 7
+    mean_b = X.mean(axis=0)
+    states = [mean_b] + [(X - means[y]).mean(axis=0) for y in
+                         ([0, 1, 2, 0], [1, 1, 1, 1], [0, 1, 2, 0], [1, 1, 1, 1], [0, 1, 2, 0],
+                          [1, 1, 1, 1])]  # fmt: skip
+    answers = [[0, 1, 2, 0], [1, 1, 1, 1]] * 4
+    cost = [np.sum((X - b - means[answers[k]]) ** 2) for k, b in enumerate(states)]
+    np.testing.assert_allclose(C, X - states[int(np.argmin(cost))], atol=1e-12)
+    with pytest.raises(ValueError, match=r"recognize: expected 4 class indices in \[0, 3\)"):
+        center_by_prediction(X, ["p"] * 4, means, lambda V: np.array([0, 1, 2, 3]))
+    with pytest.raises(ValueError, match="max_rounds: expected >= 0, got -1"):
+        center_by_prediction(X, ["p"] * 4, means, flip, max_rounds=-1)
+    np.testing.assert_array_equal(center_by_prediction(X, ["p"] * 4, means, flip, max_rounds=0),
+                                  center_by_subject(X, ["p"] * 4))  # fmt: skip
+
+
 def test_bad_inputs_name_themselves():
     with pytest.raises(ValueError, match=r"subject 'b' has 1 take"):
         center_by_subject(np.ones((3, 2)), ["a", "a", "b"])
@@ -91,6 +152,10 @@ def test_bad_inputs_name_themselves():
         center_by_subject(np.ones((3, 2)), ["a", "a"])
     with pytest.raises(ValueError, match=r"2-D array.*\(6,\)"):
         center_by_subject(np.ones(6), ["a"] * 6)
+    bad = np.ones((3, 2))
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match=r"X: row 2, feature 1 is nan: centring needs finite"):
+        center_by_subject(bad, ["a", "a", "a"])
 
 
 def _refined(model, X, subjects, train_vectors, train_labels):
@@ -125,11 +190,15 @@ def test_prediction_centring_recovers_the_offset_of_a_subject_with_some_actions(
 
 
 def test_centred_candidates_are_leave_one_subject_out_with_refined_queries(gait):
+    """Reference by hand: each fold's training takes centred by the additive fit with their
+    labels (on an unbalanced corpus, where it is not the subjects' means), the held-out
+    subject's takes refined by the fold's model; and the final fit of AutoRecognizer."""
     motions, S, L = gait
+    drop = [S.index(p) for p in sorted(set(S))[1:3]]  # one take fewer for two subjects
+    motions, S, L = ([v for k, v in enumerate(x) if k not in drop] for x in (motions, S, L))
     choice = sel.select(motions, S, L, _grid())
     spec = FeatureSpec(**SUMMARY)
     X = np.stack([mt.features(m, spec) for m in motions])
-    C = center_by_subject(X, S)
     for m in ("multilinear", "nearest"):
         ref = mt.leave_one_subject_out(X, S, L, method=m, normalizer=FeatureNormalizer(spec))
         assert choice.scores[("z", m)] == pytest.approx(ref.accuracy, abs=1e-15), m
@@ -137,12 +206,27 @@ def test_centred_candidates_are_leave_one_subject_out_with_refined_queries(gait)
         for p in sorted(set(S)):
             tr = [k for k, s in enumerate(S) if s != p]
             te = [k for k, s in enumerate(S) if s == p]
+            C = center_by_subject(X[tr], [S[k] for k in tr], [L[k] for k in tr])
             model = mt.MotionRecognizer(method=m, normalizer=FeatureNormalizer(spec)).fit(
-                C[tr], [L[k] for k in tr], subjects=[S[k] for k in tr])  # fmt: skip
-            Q = _refined(model, X[te], [p] * len(te), C[tr], [L[k] for k in tr])
+                C, [L[k] for k in tr], subjects=[S[k] for k in tr])  # fmt: skip
+            Q = _refined(model, X[te], [p] * len(te), C, [L[k] for k in tr])
             hits += sum(a == L[k] for a, k in zip(model.predict(Q).tolist(), te))
         assert choice.scores[("z/centred", m)] == pytest.approx(hits / len(S), abs=1e-15), m
-    assert not np.allclose(C, X)  # centring changed what the candidates see (can fail)
+    C = center_by_subject(X, S, L)
+    assert not np.allclose(C, center_by_subject(X, S))  # the labels matter here (can fail)
+    grid = sel.Grid({"z/centred": (SUMMARY, "subject")}, {"nearest": {"method": "nearest"}})
+    tr = [k for k, s in enumerate(S) if s != S[0]]
+    te = [k for k, s in enumerate(S) if s == S[0]]
+    auto = sel.AutoRecognizer(grid).fit([motions[k] for k in tr], [L[k] for k in tr],
+                                        subjects=[S[k] for k in tr])  # fmt: skip
+    C = center_by_subject(X[tr], [S[k] for k in tr], [L[k] for k in tr])
+    rec = mt.MotionRecognizer(method="nearest", normalizer=FeatureNormalizer(spec)).fit(
+        C, [L[k] for k in tr], subjects=[S[k] for k in tr])  # fmt: skip
+    want = rec.predict(_refined(rec, X[te], [S[0]] * len(te), C, [L[k] for k in tr]))
+    got = auto.predict([motions[k] for k in te], subjects=[S[0]] * len(te))
+    assert got.tolist() == want.tolist()
+    np.testing.assert_allclose(auto.committee_.means[0], action_means(
+        C, [L[k] for k in tr], rec.classes_.tolist()), rtol=1e-12, atol=1e-12)  # fmt: skip
 
 
 def test_a_persons_offset_changes_nothing_once_centred(gait):
@@ -167,9 +251,13 @@ def test_a_persons_offset_changes_nothing_once_centred(gait):
 
 def test_the_outer_subjects_takes_never_reach_its_selection(gait):
     """Fold p's choice and scores depend on the other subjects' takes only, centred or not:
-    replacing p's motions by another person's leaves fold p as it was, and changes fold q's."""
+    replacing p's motions by another person's leaves fold p as it was, and changes fold q's.
+    One take of another subject is dropped, so that the training side's additive fit is not
+    the subjects' means (with which a fit over every subject, p included, would go unseen)."""
     motions, S, L = gait
     p = sorted(set(S))[0]
+    drop = S.index(sorted(set(S))[2])
+    motions, S, L = (x[:drop] + x[drop + 1:] for x in (motions, S, L))
     other = mt.synthesize_gait_corpus(n_people=PEOPLE + 1, seed=11, noise_deg=3.0)
     stranger = [m for who, _, m in other if who == sorted({w for w, _, _ in other})[-1]]
     swapped, k = list(motions), 0
@@ -217,9 +305,12 @@ def test_centred_choice_needs_the_queries_subjects(gait):
     restored = pickle.loads(pickle.dumps(model))
     assert restored.predict(queries, subjects=[S[k] for k in test]).tolist() == pred.tolist()
     old = pickle.loads(pickle.dumps(model.committee_))
-    del old.__dict__["means"]  # as pickled before the attribute existed
-    old = pickle.loads(pickle.dumps(old))
-    assert old.centred == [False]
+    del old.__dict__["means"]  # as pickled before the attribute existed, with "centred"
+    old.__dict__["centred"] = [True]
+    with pytest.raises(ValueError, match="earlier version with a member centred"):
+        pickle.loads(pickle.dumps(old))
+    old.__dict__["centred"] = [False]
+    assert pickle.loads(pickle.dumps(old)).centred == [False]
 
 
 def test_cross_corpus_centres_each_test_subject_on_all_its_takes(gait, monkeypatch):
@@ -344,3 +435,18 @@ def test_cli_recognize_auto_leaves_the_centred_settings_out(tmp_path, capsys):
     plain = len(sel.GRID.without_centring().features)
     assert f"{plain} candidates)" in out and "/centred" not in out
     assert plain < len(sel.GRID.features)
+
+
+def test_cli_evaluate_no_centring_leaves_them_out_and_is_refused_where_meaningless(capsys):
+    from mocaptensor.cli import main
+
+    plain = len(sel.GRID.without_centring().features)
+    for flag, n in (([], len(sel.GRID.features)), (["--no-centring"], plain)):
+        rc = main(["evaluate", "demo", "--people", "4", "--features", "auto", "--method",
+                   "nearest", "--quiet", *flag])  # fmt: skip
+        out = capsys.readouterr().out
+        assert rc == 0 and f"; {n} candidates" in out, out
+    rc = main(["evaluate", "demo", "--people", "4", "--method", "nearest", "--no-centring",
+               "--quiet"])  # fmt: skip
+    assert rc == 2
+    assert "--no-centring: only with --features auto" in capsys.readouterr().err

@@ -7,9 +7,11 @@ separates the actions, the same for every performer. It is the per-speaker mean 
 speech and affect recognition, applied to motion.
 
 It needs several takes of each subject, the unknown person's included, so it is *transductive*:
-the queries of one person are centred together, with no label. Each subject's centring uses that
-subject's takes only, so a leave-one-subject-out fold stays honest (the held-out subject's takes
-change nothing of the training side, and its labels are never read).
+the queries of one person are centred together, with no label. A person to recognize is
+centred on its own takes only (and the training side's action means); the training side's
+offsets, fitted with its labels, depend on all the training subjects' takes, so a caller keeps a
+held-out subject out of that fit (as the selection's folds do): then its takes change nothing of
+the training side, and its labels are never read.
 
 Two estimates of the offset:
 
@@ -33,6 +35,7 @@ per channel on the training takes.
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -41,8 +44,6 @@ __all__ = ["action_means", "center_by_prediction", "center_by_subject"]
 
 #: Most rounds of :func:`center_by_prediction` (it stops earlier once the answers repeat).
 MAX_ROUNDS = 10
-#: Most rounds of the additive fit of :func:`center_by_subject` with labels.
-FIT_ROUNDS = 200
 
 
 def center_by_subject(
@@ -51,13 +52,14 @@ def center_by_subject(
     """Each row of `X` minus its subject's offset: the mean of that subject's rows, or, with
     `labels`, the offset of the additive model fitted by least squares.
 
-    With `labels` (the training side, whose actions are known) the offsets ``b`` and the action
-    means ``a`` of ``x = a(label) + b(subject)`` are fitted by alternating means (``a`` from
-    ``x - b``, ``b`` from ``x - a``, starting from the subjects' means) until ``b`` moves by
-    less than 1e-12 of the data's scale, at most :data:`FIT_ROUNDS` rounds. When every subject
-    performed every action equally often this is the subject's mean, unchanged to the bit (the
-    first round moves nothing); when some did not, it is what the mean cannot be: the offset
-    of the person, not of the actions that person happened to perform.
+    With `labels` (the training side, whose actions are known) the offsets are those of the
+    least-squares fit of ``x = a(label) + b(subject)`` (solved directly: an S x S system for S
+    subjects). When every subject's counts of the actions are proportional to everyone's (every
+    subject performed every action equally often, say) this is the subject's mean, to the bit;
+    when they are not, it is what the mean cannot be: the offset of the person, not of the
+    actions that person happened to perform. Subjects that share no action with the others
+    form groups of their own, each fitted alone (how a group's offset splits between its
+    people and its actions cannot be told apart from its rows).
 
     Parameters
     ----------
@@ -95,28 +97,70 @@ def center_by_subject(
 
 
 def _additive_offsets(A: np.ndarray, groups: dict, labels: list, b: dict) -> dict:
-    """The subjects' offsets of ``x = a(label) + b(subject)`` by alternating means from `b`."""
+    """The subjects' offsets of the least-squares fit of ``x = a(label) + b(subject)``.
+
+    `b` holds the subjects' means, returned as they are when every subject's counts of the
+    actions are proportional to everyone's (then they are the least-squares offsets). Otherwise
+    the normal equations, with ``a`` eliminated, are the S x S system ``L B = R`` (``L =
+    diag(n_s) - C diag(1/n_a) C^T``, ``R = r_s - C diag(1/n_a) r_a``; ``C`` the subject x action
+    counts, ``n`` and ``r`` the counts and sums of rows), solved by least squares. ``L`` is
+    singular: a constant moved from the actions to the subjects fits as well. So each group of
+    subjects linked by shared actions gets the constant that makes its offsets' take-weighted
+    mean its rows' mean, as the subjects' means have; a group that shares no action with the
+    others is fitted on its own.
+    """
     if len(labels) != A.shape[0]:
         raise ValueError(f"labels: expected one entry per row of X ({A.shape[0]}), got "
                          f"{len(labels)}")  # fmt: skip
+    order = list(groups)
     actions: dict[Hashable, list[int]] = {}
     for k, c in enumerate(labels):
         actions.setdefault(c, []).append(k)
-    scale = float(np.abs(A).max()) if A.size else 0.0
     who = np.empty(A.shape[0], dtype=np.int64)
-    order = list(groups)
     for i, s in enumerate(order):
         who[groups[s]] = i
-    B = np.stack([b[s] for s in order])
-    for _ in range(FIT_ROUNDS):
-        R = A - B[who]
-        a = {c: R[rows].mean(axis=0) for c, rows in actions.items()}
-        Ra = A - np.stack([a[c] for c in labels])
-        new = np.stack([Ra[groups[s]].mean(axis=0) for s in order])
-        if np.abs(new - B).max() <= 1e-12 * scale:
-            break  # converged: keep B as it is (the subjects' means when balanced)
-        B = new
+    what = np.empty(A.shape[0], dtype=np.int64)
+    for j, rows in enumerate(actions.values()):
+        what[rows] = j
+    C = np.zeros((len(order), len(actions)), dtype=np.int64)
+    np.add.at(C, (who, what), 1)
+    n_s, n_a, n = C.sum(axis=1), C.sum(axis=0), int(C.sum())
+    if np.array_equal(C * n, np.outer(n_s, n_a)):  # proportional: the means are the fit
+        return b
+    scale = np.abs(A).max(axis=0)
+    scale[scale == 0] = 1.0  # sums of scaled rows cannot overflow at any magnitude
+    Z = A / scale
+    r_s = np.zeros((len(order), A.shape[1]))
+    np.add.at(r_s, who, Z)
+    r_a = np.zeros((len(actions), A.shape[1]))
+    np.add.at(r_a, what, Z)
+    L = np.diag(n_s.astype(np.float64)) - (C / n_a) @ C.T
+    B = np.linalg.lstsq(L, r_s - (C / n_a) @ r_a, rcond=None)[0]
+    for group in _linked(C):  # the constant of each linked group: its rows' mean
+        w = n_s[group].astype(np.float64)
+        B[group] += (r_s[group].sum(axis=0) - w @ B[group]) / w.sum()
+    B *= scale
     return {s: B[i] for i, s in enumerate(order)}
+
+
+def _linked(C: np.ndarray) -> list[list[int]]:
+    """The groups of subjects (rows of the counts `C`) linked through shared actions."""
+    parent = list(range(C.shape[0]))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for j in range(C.shape[1]):
+        members = np.flatnonzero(C[:, j])
+        for i in members[1:]:
+            parent[root(int(i))] = root(int(members[0]))
+    out: dict[int, list[int]] = {}
+    for i in range(C.shape[0]):
+        out.setdefault(root(i), []).append(i)
+    return list(out.values())
 
 
 def action_means(X: ArrayLike, labels: Sequence[Hashable], classes: Sequence[Hashable]
@@ -140,8 +184,11 @@ def center_by_prediction(
 ) -> np.ndarray:  # fmt: skip
     """Each subject's rows minus an offset refined by a recognizer's answers.
 
-    For every subject: ``b`` = the mean of its rows; then, up to `max_rounds` times, ``y`` =
-    ``recognize(rows - b)`` and ``b`` = the mean of ``rows - means[y]``, until ``y`` repeats.
+    For every subject: ``b`` = the mean of its rows and ``y = recognize(rows - b)``; then, up to
+    `max_rounds` times, ``b`` = the mean of ``rows - means[y]`` and ``y = recognize(rows - b)``,
+    until ``y`` repeats (a fixed point). Without one (the answers cycle, or `max_rounds` runs
+    out) the visited ``b`` whose answers fit best (least ``sum |rows - b - means[y]|^2``) is
+    kept. ``max_rounds=0`` is the mean.
 
     Parameters
     ----------
@@ -163,18 +210,37 @@ def center_by_prediction(
     M = np.asarray(means, dtype=np.float64)
     if M.ndim != 2 or M.shape[1] != A.shape[1]:
         raise ValueError(f"means: expected shape (N, {A.shape[1]}), got {M.shape}")
+    if max_rounds < 0:
+        raise ValueError(f"max_rounds: expected >= 0, got {max_rounds}")
     for rows in groups.values():
         x = A[rows]
         b = x.mean(axis=0)
-        y = np.asarray(recognize(x - b))
+        y = _answers(recognize(x - b), len(rows), M.shape[0])
+        visited = [(b, y)]
         for _ in range(max_rounds):
             b = (x - M[y]).mean(axis=0)
-            again = np.asarray(recognize(x - b))
-            if np.array_equal(again, y):
+            again = _answers(recognize(x - b), len(rows), M.shape[0])
+            if np.array_equal(again, y):  # a fixed point: b fits the answers it gives
+                visited = [(b, again)]
                 break
             y = again
+            visited.append((b, y))
+        # no fixed point (a cycle, or max_rounds): the state whose answers fit x best
+        b, _ = min(visited, key=lambda st: float(np.sum((x - st[0] - M[st[1]]) ** 2)))
         A[rows] = x - b
     return A
+
+
+def _answers(y: Any, n: int, classes: int) -> np.ndarray:
+    """The recognizer's answers as n class indices, checked."""
+    out = np.asarray(y)
+    if out.shape != (n,) or not np.issubdtype(out.dtype, np.integer) or (
+            n and (out.min() < 0 or out.max() >= classes)):  # fmt: skip
+        raise ValueError(
+            f"recognize: expected {n} class indices in [0, {classes}), got an array of shape "
+            f"{out.shape} and dtype {out.dtype}"
+        )
+    return out
 
 
 def _groups(X: ArrayLike, subjects: Sequence[Hashable]) -> tuple[np.ndarray, dict]:
@@ -182,6 +248,9 @@ def _groups(X: ArrayLike, subjects: Sequence[Hashable]) -> tuple[np.ndarray, dic
     A = np.array(X, dtype=np.float64)
     if A.ndim != 2:
         raise ValueError(f"X: expected a 2-D array (takes x features), got shape {A.shape}")
+    if not np.isfinite(A).all():
+        k, d = np.argwhere(~np.isfinite(A))[0]
+        raise ValueError(f"X: row {k}, feature {d} is {A[k, d]}: centring needs finite values")
     if isinstance(subjects, (str, bytes)):
         raise ValueError(f"subjects: expected one entry per row of X, got the string {subjects!r}")
     who = list(subjects)

@@ -175,8 +175,15 @@ class Committee:
             raise ValueError(f"means: expected {len(fitted)} entries, got {len(self.means)}")
 
     def __setstate__(self, state: dict) -> None:
-        """A committee pickled before ``means`` existed has no centred member."""
-        state.setdefault("means", [None] * len(state["fitted"]))
+        """A committee pickled before ``means`` existed: without centred members it loads as
+        it was; with one (an earlier version kept only ``centred``) it cannot be used."""
+        if "means" not in state:
+            if any(state.pop("centred", None) or ()):
+                raise ValueError(
+                    "Committee: pickled by an earlier version with a member centred per subject, "
+                    "whose action means were not stored; fit it again"
+                )
+            state["means"] = [None] * len(state["fitted"])
         self.__dict__.update(state)
 
     @property
