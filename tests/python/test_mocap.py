@@ -411,3 +411,21 @@ def test_real_corpora_parse_exactly_as_before():
             _digest_skeleton(h, skeletons[asf])
         _digest_motion(h, read_amc(f, skeletons[asf]))
     assert h.hexdigest()[:16] == HDM05_TEST_DIGEST
+
+
+def test_one_joints_rotation_is_its_column_of_all_joints_rotations():
+    """joint_rotation (the heading's chain computes only its joints) against local_rotations,
+    to the bit, on a BVH skeleton and on an ASF skeleton (axis, degrees)."""
+    import mocaptensor as mt
+
+    motions = [m for _, _, m in mt.synthesize_gait_corpus(n_people=1, seed=3)]
+    root = data_root()
+    hdm05 = None if root is None else root / "hdm05_subset"
+    if hdm05 is not None and (hdm05 / "index.csv").is_file():  # its first take, by the index
+        first = (hdm05 / "index.csv").read_text().splitlines()[1].split(",")
+        motions.append(read_asf_amc(hdm05 / first[-1], hdm05 / first[0]))
+    assert len(motions) >= 3
+    for m in motions:
+        every = m.skeleton.local_rotations(m.frames)
+        for j in range(m.skeleton.n_joints):
+            assert np.array_equal(m.skeleton.joint_rotation(m.frames, j), every[:, j]), j

@@ -63,16 +63,15 @@ def ancestors(skeleton: Skeleton, joint: int) -> set[int]:
 def _world_rotations(motion: Motion, joint: int) -> tuple[np.ndarray, np.ndarray]:
     """World rotation of `joint`'s parent (identity for a root) and local rotation of `joint`."""
     sk = motion.skeleton
-    local = sk.local_rotations(motion.frames)
     parent = np.broadcast_to(np.eye(3), (motion.n_frames, 3, 3)).copy()
     chain = []
     p = sk.joints[joint].parent
     while p >= 0:
         chain.append(p)
         p = sk.joints[p].parent
-    for p in reversed(chain):
-        parent = parent @ local[:, p]
-    return parent, local[:, joint]
+    for p in reversed(chain):  # only the joints on the way: each local rotation on its own
+        parent = parent @ sk.joint_rotation(motion.frames, p)
+    return parent, sk.joint_rotation(motion.frames, joint)
 
 
 def heading_angles(motion: Motion, spec: FeatureSpec | None = None) -> np.ndarray:

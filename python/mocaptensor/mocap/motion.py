@@ -358,19 +358,28 @@ class Skeleton:
         ndarray, shape (F, J, 3, 3)
         """
         frames = self._check_frames(frames)
-        scale = np.pi / 180.0 if self.angle_unit == "deg" else 1.0
         out = np.empty((frames.shape[0], self.n_joints, 3, 3))
-        for i, joint in enumerate(self.joints):
-            cols = [
-                self._slices[i].start + k
-                for k, c in enumerate(joint.channels)
-                if channel_kind(c)[0] == "rotation"
-            ]
-            r = euler_to_matrix(frames[:, cols] * scale, joint.rotation_order, self.euler)
-            if joint.axis is not None:
-                r = joint.axis @ r @ joint.axis.T
-            out[:, i] = r
+        for i in range(self.n_joints):
+            out[:, i] = self._local_rotation(frames, i)
         return out
+
+    def joint_rotation(self, frames: np.ndarray, joint: int) -> np.ndarray:
+        """Local rotation of one joint, shape (F, 3, 3): ``local_rotations(frames)[:, joint]``
+        without the other joints' work."""
+        return self._local_rotation(self._check_frames(frames), joint)
+
+    def _local_rotation(self, frames: np.ndarray, i: int) -> np.ndarray:
+        joint = self.joints[i]
+        scale = np.pi / 180.0 if self.angle_unit == "deg" else 1.0
+        cols = [
+            self._slices[i].start + k
+            for k, c in enumerate(joint.channels)
+            if channel_kind(c)[0] == "rotation"
+        ]
+        r = euler_to_matrix(frames[:, cols] * scale, joint.rotation_order, self.euler)
+        if joint.axis is not None:
+            r = joint.axis @ r @ joint.axis.T
+        return r
 
     def local_translations(self, frames: np.ndarray) -> np.ndarray:
         """Translation of every joint from its parent, in the parent's frame.
