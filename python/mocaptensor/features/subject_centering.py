@@ -122,18 +122,18 @@ def _additive_offsets(A: np.ndarray, groups: dict, labels: list, b: dict) -> dic
     what = np.empty(A.shape[0], dtype=np.int64)
     for j, rows in enumerate(actions.values()):
         what[rows] = j
-    C = np.zeros((len(order), len(actions)), dtype=np.int64)
-    np.add.at(C, (who, what), 1)
+    H_s = np.zeros((len(order), A.shape[0]))  # one-hot: subject x row, action x row
+    H_s[who, np.arange(A.shape[0])] = 1.0
+    H_a = np.zeros((len(actions), A.shape[0]))
+    H_a[what, np.arange(A.shape[0])] = 1.0
+    C = np.rint(H_s @ H_a.T).astype(np.int64)
     n_s, n_a, n = C.sum(axis=1), C.sum(axis=0), int(C.sum())
     if np.array_equal(C * n, np.outer(n_s, n_a)):  # proportional: the means are the fit
         return b
     scale = np.abs(A).max(axis=0)
     scale[scale == 0] = 1.0  # sums of scaled rows cannot overflow at any magnitude
     Z = A / scale
-    r_s = np.zeros((len(order), A.shape[1]))
-    np.add.at(r_s, who, Z)
-    r_a = np.zeros((len(actions), A.shape[1]))
-    np.add.at(r_a, what, Z)
+    r_s, r_a = H_s @ Z, H_a @ Z
     L = np.diag(n_s.astype(np.float64)) - (C / n_a) @ C.T
     B = np.linalg.lstsq(L, r_s - (C / n_a) @ r_a, rcond=None)[0]
     for group in _linked(C):  # the constant of each linked group: its rows' mean
