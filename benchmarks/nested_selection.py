@@ -21,7 +21,8 @@ method list per subset: a smaller grid); where the grid has settings centred per
 (``.../centred``), the rows are also given without them. ``--peers`` adds
 scikit-learn's logistic regression and a 300-tree random forest on the ``recognition`` features
 in the same leave-one-subject-out folds (z-scored per fold), in the same run, and on the same
-features centred per subject (each subject on its own takes, as the grid's centred settings). The real corpora
+features centred on each subject's own mean (no labels: simpler than the grid's centred
+settings). The real corpora
 come from MOCAPTENSOR_DATA (default ../shared/data); without them the script says so and exits.
 """
 

@@ -8,7 +8,8 @@ training takes), each on the raw vectors and on the vectors centred per subject 
 the held-out one included, on its own takes: no label read). Part 2 (``--balance METHOD``): the
 same folds with each held-out subject's queries cut to a random part of the actions (all, two
 thirds, one third; three draws per fold for the parts, seed 0), so the held-out person's mean
-is over fewer actions than the training people's; raw against centred on the mean
+is over fewer actions than the training people's (the training side centred by the additive
+fit with its labels, as the product does); raw against centred on the mean
 (``center_by_subject``) and centred on the offset the recognizer's answers refine
 (``center_by_prediction``, what ``AutoRecognizer`` and the selection do for a held-out person),
 for METHOD. Prints
@@ -31,6 +32,7 @@ from mocaptensor.features.subject_centering import (
     center_by_prediction,
     center_by_subject,
 )
+from mocaptensor.recognition.selection_rules import answers_of
 
 
 def _logistic(X: np.ndarray, S: np.ndarray, L: np.ndarray, spec: mt.FeatureSpec) -> int:
@@ -86,8 +88,9 @@ def main() -> None:
                 tr = S != p
                 keep = rng.choice(actions, size=max(2, round(part * len(actions))), replace=False)
                 te = np.flatnonzero((S == p) & np.isin(L, keep))
-                for mode in hits:
-                    fit = X[tr] if mode == "raw" else center_by_subject(X[tr], S[tr].tolist())
+                for mode in hits:  # the training side as the product does: the additive fit
+                    fit = X[tr] if mode == "raw" else center_by_subject(
+                        X[tr], S[tr].tolist(), L[tr].tolist())  # fmt: skip
                     model = mt.MotionRecognizer(method=args.balance, normalizer=FeatureNormalizer(
                         spec)).fit(fit, L[tr].tolist(), subjects=S[tr].tolist())  # fmt: skip
                     ask = X[te]
@@ -96,7 +99,7 @@ def main() -> None:
                     elif mode == "refined":
                         means = action_means(fit, L[tr].tolist(), model.classes_.tolist())
                         ask = center_by_prediction(X[te], S[te].tolist(), means,
-                                                   lambda V: model._best(V)[1][:, 1])  # fmt: skip
+                                                   answers_of(model))  # fmt: skip
                     hits[mode] += int(np.sum(model.predict(ask) == L[te]))
                 q += len(te)
         print(f"| {part:.2f} | {q} | " + " | ".join(f"{100 * h / q:.1f}%" for h in hits.values())

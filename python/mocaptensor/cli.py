@@ -497,7 +497,7 @@ def build_parser() -> argparse.ArgumentParser:
             help="feature preset: the paper's angle trajectories, or the setting chosen by "
             "nested leave-one-out (docs/results.md); the options above override its fields; "
             "auto (evaluate, recognize): chosen on the training subjects by leave-one-out, "
-            "among them (evaluate only) settings that centre each person's takes on their mean",
+            "among them (evaluate only) settings that centre each person's takes on their offset",
         )
         sp.add_argument(
             "--normalize",

@@ -123,6 +123,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if given:  # refused, not ignored: these modes do not write or distribute them yet
         return _usage(f"{', '.join(given)}: not available with --features auto, --method auto "
                       "or --train/--test")  # fmt: skip
+    if not getattr(args, "centring", True) and args.features != "auto":
+        return _usage("--no-centring: only with --features auto (fixed features do not centre)")
     if args.train or args.test:
         if not (args.train and args.test) or args.corpus:
             return _usage("give --train CORPUS and --test CORPUS, and no CORPUS")

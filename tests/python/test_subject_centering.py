@@ -367,12 +367,20 @@ def test_a_subject_of_one_take_keeps_centring_out_of_its_folds_only(gait):
     res = sel.nested_leave_one_subject_out(motions, S, L, _grid())
     for fold in res.folds:
         skipped = fold.selection.skipped
-        if fold.subject == "zz-lone":  # its selection never sees it: centring is available
+        if fold.subject == "zz-lone":  # it cannot be centred: its fold offers no centred setting
             assert not skipped, skipped
+            assert all(f != "z/centred" for f, _ in fold.selection.voters)
+            assert all(f != "z/centred" for f, _ in fold.selection.scores)
         else:  # a training subject of every inner fold: the centred nearest is skipped, saying
             # why (multilinear is skipped either way: the lone subject lacks two cells)
             assert ("z", "nearest") not in skipped
             assert "'zz-lone' has 1 take" in skipped[("z/centred", "nearest")]
+    # where a centred setting would have won the lone subject's fold, the run still completes
+    poor = sel.Grid({"z/centred": (SUMMARY, "subject"), "poor": ({"n_frames": 4}, False)},
+                    {"nearest": {"method": "nearest"}})  # fmt: skip
+    res = sel.nested_leave_one_subject_out(motions, S, L, poor)
+    lone_fold = next(f for f in res.folds if f.subject == "zz-lone")
+    assert lone_fold.selection.features == "poor"
     with pytest.raises(ValueError, match="subjects: entry 1 .* is not hashable"):
         center_by_subject(np.ones((2, 2)), ["a", ["b"]])
     with pytest.raises(ValueError, match="got the string 'ab'"):
@@ -446,7 +454,9 @@ def test_cli_evaluate_no_centring_leaves_them_out_and_is_refused_where_meaningle
                    "nearest", "--quiet", *flag])  # fmt: skip
         out = capsys.readouterr().out
         assert rc == 0 and f"; {n} candidates" in out, out
-    rc = main(["evaluate", "demo", "--people", "4", "--method", "nearest", "--no-centring",
-               "--quiet"])  # fmt: skip
-    assert rc == 2
-    assert "--no-centring: only with --features auto" in capsys.readouterr().err
+    for fixed in (["--method", "nearest"], ["--method", "auto"],
+                  ["--train", "demo", "--test", "demo", "--method", "nearest"]):
+        rc = main(["evaluate", *([] if "--train" in fixed else ["demo"]), "--people", "4",
+                   *fixed, "--no-centring", "--quiet"])  # fmt: skip
+        assert rc == 2, fixed
+        assert "--no-centring: only with --features auto" in capsys.readouterr().err

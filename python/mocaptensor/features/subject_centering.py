@@ -27,8 +27,8 @@ Two estimates of the offset:
   pass). With every action present and recognized it is the mean again; with a part of the
   actions it removes most of the shift (docs/results.md).
 
-Used by the ``"subject"`` normalization of :class:`~mocaptensor.recognition.selection.Grid`
-(:data:`~mocaptensor.recognition.selection.GRID`'s ``.../centred`` settings): centre, then z-score
+Used by the ``"subject"`` normalization of :class:`~mocaptensor.recognition.grid.Grid`
+(:data:`~mocaptensor.recognition.grid.GRID`'s ``.../centred`` settings): centre, then z-score
 per channel on the training takes.
 """
 
@@ -78,8 +78,9 @@ def center_by_subject(
     Raises
     ------
     ValueError
-        If the lengths differ, `X` is not 2-D, or a subject has a single take (its centred vector
-        would be zero: nothing left to recognize).
+        If `X` is not 2-D or not finite (naming the first such entry), `subjects` is a string,
+        has an unhashable entry or another length than `X` (as `labels`), or a subject has a
+        single take (its centred vector would be zero: nothing left to recognize).
 
     >>> center_by_subject([[1.0, 2.0], [3.0, 6.0], [5.0, 5.0], [7.0, 7.0]], ["a", "a", "b", "b"])
     array([[-1., -2.],

@@ -366,7 +366,9 @@ class Skeleton:
     def joint_rotation(self, frames: np.ndarray, joint: int) -> np.ndarray:
         """Local rotation of one joint, shape (F, 3, 3): ``local_rotations(frames)[:, joint]``
         without the other joints' work."""
-        return self._local_rotation(self._check_frames(frames), joint)
+        if not (isinstance(joint, (int, np.integer)) and 0 <= joint < self.n_joints):
+            raise ValueError(f"joint: expected an index in [0, {self.n_joints}), got {joint!r}")
+        return self._local_rotation(self._check_frames(frames), int(joint))
 
     def _local_rotation(self, frames: np.ndarray, i: int) -> np.ndarray:
         joint = self.joints[i]

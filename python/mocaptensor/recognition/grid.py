@@ -1,4 +1,4 @@
-"""The candidates of a selection (``--features auto --method auto``): :class:`Grid` and :data:`GRID`.
+"""The candidates of a selection (``--features auto --method auto``): :class:`Grid`, :data:`GRID`.
 
 A grid is one table: feature settings (:class:`~mocaptensor.features.FeatureSpec` fields and the
 normalization: raw, z-scored per channel, or centred per subject and z-scored) and methods
@@ -44,10 +44,12 @@ class Grid:
     features : mapping of str to (dict, bool, "subject" or transformer)
         Setting name -> (:class:`FeatureSpec` keyword arguments, normalization): True z-scores
         per channel with each training set's statistics (:class:`FeatureNormalizer`), False
-        does not; ``"subject"`` first centres every subject's takes on that subject's mean
-        (:func:`~mocaptensor.features.subject_centering.center_by_subject`, so the queries of a
-        person are recognized together, see :meth:`AutoRecognizer.predict`), then z-scores; an
-        unfitted transformer (``fit(X)``, ``transform(X)``) is used as given.
+        does not; ``"subject"`` first centres every subject's takes on that subject's offset
+        (the training side by the additive fit with its labels,
+        :func:`~mocaptensor.features.subject_centering.center_by_subject`; a person to recognize
+        on the offset its answers refine, ``center_by_prediction``, so a person's queries are
+        recognized together, see :meth:`AutoRecognizer.predict`), then z-scores; an unfitted
+        transformer (``fit(X)``, ``transform(X)``) is used as given.
     methods : mapping of str to dict
         Method name -> :class:`MotionRecognizer` keyword arguments (``method`` among them).
     rule : str, optional

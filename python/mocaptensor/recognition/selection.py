@@ -38,6 +38,7 @@ from .grid import GRID, Grid, _centred, _normalizer
 from .selection_rules import (
     Committee,
     aligned,
+    answers_of,
     check_rule,
     margins,
     members,
@@ -228,7 +229,8 @@ class _Search:
             return None
         lone = [s for s in subjects if len(self.rows[s]) < 2]
         return (f"subjects: subject {lone[0]!r} has 1 take; setting {f!r} centres each "
-                "subject's takes on their mean, which needs at least 2") if lone else None  # fmt: skip
+                "subject's takes on its offset, which needs at least 2"
+                ) if lone else None  # fmt: skip
 
     def _train_rows(self, train: frozenset) -> np.ndarray:
         return np.sort(np.concatenate([self.rows[s] for s in train]))
@@ -265,8 +267,7 @@ class _Search:
             raise ValueError(why)
         rows, X = self.training(f, train)
         means = action_means(X, [self.labels[k] for k in rows], model.classes_.tolist())
-        return center_by_prediction(queries, [test] * len(queries), means,
-                                    lambda V: model._best(V)[1][:, 1])  # fmt: skip
+        return center_by_prediction(queries, [test] * len(queries), means, answers_of(model))
 
     def fold(
         self, f: str, m: str, train: frozenset, test: Hashable
@@ -476,7 +477,9 @@ def _nested(
     folds: list[NestedFold] = []
     for p in people:
         others = [s for s in people if s != p]
-        choice = search.select(others, candidates, rule)
+        cands = [c for c in (search.grid.candidates() if candidates is None else candidates)
+                 if search._uncentrable(c[0], [p]) is None]  # p cannot be centred: not those
+        choice = search.select(others, cands, rule)
         pred, near = search.fold(choice.features, choice.method, frozenset(others), p)
         pred = search.vote(choice.voters, frozenset(others), p)
         truth = [search.labels[k] for k in search.rows[p]]

@@ -27,7 +27,7 @@ recognized): how far it was from being missed, the smoother criterion behind the
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -147,6 +147,12 @@ def aligned(scores: np.ndarray, model_classes: Sequence[Hashable], index: Mappin
     return out
 
 
+def answers_of(rec: MotionRecognizer) -> Callable[[np.ndarray], np.ndarray]:
+    """The fitted `rec` as :func:`~mocaptensor.features.subject_centering.center_by_prediction`
+    reads it: vectors -> indices into ``rec.classes_`` of the recognized actions."""
+    return lambda V: rec._best(V)[1][:, 1]
+
+
 class Committee:
     """A fitted choice: one recognizer, or the soft vote of several (:meth:`Selection.fit`).
 
@@ -203,12 +209,11 @@ class Committee:
             return X
         if subjects is None:
             raise ValueError(
-                "subjects: this recognizer centres each person's takes on their mean (a "
+                "subjects: this recognizer centres each person's takes on their offset (a "
                 "'.../centred' feature setting), so predict needs subjects=, the performer of "
                 "each query (the queries of one person are recognized together)"
             )
-        rec = self.fitted[k][1]
-        return center_by_prediction(X, subjects, means, lambda V: rec._best(V)[1][:, 1])
+        return center_by_prediction(X, subjects, means, answers_of(self.fitted[k][1]))
 
     def predict(
         self, X: Sequence[Motion] | FeatureCache, subjects: Sequence[Hashable] | None = None
