@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 __all__ = ["action_means", "center_by_prediction", "center_by_subject"]
 
@@ -137,31 +139,13 @@ def _additive_offsets(A: np.ndarray, groups: dict, labels: list, b: dict) -> dic
     r_s, r_a = H_s @ Z, H_a @ Z
     L = np.diag(n_s.astype(np.float64)) - (C / n_a) @ C.T
     B = np.linalg.lstsq(L, r_s - (C / n_a) @ r_a, rcond=None)[0]
-    for group in _linked(C):  # the constant of each linked group: its rows' mean
+    _, linked = connected_components(csr_matrix(C @ C.T), directed=False)
+    for g in range(int(linked.max()) + 1):  # each group linked by shared actions: its constant
+        group = np.flatnonzero(linked == g)
         w = n_s[group].astype(np.float64)
         B[group] += (r_s[group].sum(axis=0) - w @ B[group]) / w.sum()
     B *= scale
     return {s: B[i] for i, s in enumerate(order)}
-
-
-def _linked(C: np.ndarray) -> list[list[int]]:
-    """The groups of subjects (rows of the counts `C`) linked through shared actions."""
-    parent = list(range(C.shape[0]))
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for j in range(C.shape[1]):
-        members = np.flatnonzero(C[:, j])
-        for i in members[1:]:
-            parent[root(int(i))] = root(int(members[0]))
-    out: dict[int, list[int]] = {}
-    for i in range(C.shape[0]):
-        out.setdefault(root(i), []).append(i)
-    return list(out.values())
 
 
 def action_means(X: ArrayLike, labels: Sequence[Hashable], classes: Sequence[Hashable]

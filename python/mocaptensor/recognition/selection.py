@@ -207,6 +207,7 @@ class _Search:
         self._models: dict[tuple, MotionRecognizer | str] = {}
         self._folds: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
         self._z: dict[tuple, np.ndarray] = {}  # standardized action scores of every fold
+        self._means: dict[tuple, np.ndarray] = {}  # (f, train) -> its centred action means
 
     def spec(self, f: str) -> FeatureSpec:
         return FeatureSpec(**self.grid.features[f][0])
@@ -247,9 +248,12 @@ class _Search:
             rec = MotionRecognizer(**self.grid.methods[m], normalizer=_normalizer(
                 self.grid.features[f][1], spec))  # fmt: skip
             try:
-                rec.fit(X, [self.labels[k] for k in rows],
-                        subjects=[self.subjects[k] for k in rows])  # fmt: skip
+                labels = [self.labels[k] for k in rows]
+                rec.fit(X, labels, subjects=[self.subjects[k] for k in rows])
                 self._models[key] = rec
+                if _centred(self.grid.features[f][1]) and (f, train) not in self._means:
+                    # the refinement's action means: the same for every method of (f, train)
+                    self._means[(f, train)] = action_means(X, labels, rec.classes_.tolist())
             except ValueError as e:  # e.g. a tensor method and a missing (subject, action) cell
                 self._models[key] = str(e)
         return self._models[key]
@@ -265,9 +269,8 @@ class _Search:
         why = self._uncentrable(f, [test])
         if why is not None:
             raise ValueError(why)
-        rows, X = self.training(f, train)
-        means = action_means(X, [self.labels[k] for k in rows], model.classes_.tolist())
-        return center_by_prediction(queries, [test] * len(queries), means, answers_of(model))
+        return center_by_prediction(queries, [test] * len(queries), self._means[(f, train)],
+                                    answers_of(model))  # fmt: skip
 
     def fold(
         self, f: str, m: str, train: frozenset, test: Hashable
