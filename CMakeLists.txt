@@ -85,6 +85,11 @@ if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
   # path that reads them). To drop once tensor.c initializes them.
   set_source_files_properties(lib/tensor.c PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  # The secular roots' loops over lanes (lib/secular.c) call sqrt: without errno to set (the
+  # library reads none of libm's) it is one instruction, and the loops vectorize.
+  set_source_files_properties(lib/secular.c PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+endif()
 
 # The dependencies are PRIVATE: the public header has no OpenCL or LAPACK type, so users of the
 # shared library need none of them; the static library's export still lists them to link

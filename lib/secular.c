@@ -265,13 +265,15 @@ MCT_INLINE size_t interior_roots(size_t k, double rs, rank1_ws *w) {
         x[l] = 0.5 * (dl[l + 1] - dl[l]) * (dl[l + 1] + dl[l]);
         ft[l] = rinv;
     }
-    for (size_t i = 0; i < k; i++)
-        for (size_t l = 0; l < L; l++) ft[l] += w2[i] / ((dl[i] - dl[l]) * (dl[i] + dl[l]) - x[l]);
+    for (size_t i = 0; i < k; i++) {
+        const double di = dl[i], wi = w2[i];
+        for (size_t l = 0; l < L; l++) ft[l] += wi / ((di - dl[l]) * (di + dl[l]) - x[l]);
+    }
     /* origin, bracket, and the frozen two-pole model's root c x^2 - a x + b = 0, where c is f
      * at the midpoint without the two poles' terms */
     for (size_t l = 0; l < L; l++) {
         double gap2 = 2.0 * x[l], xm = x[l], wj = w2[l], wj1 = w2[l + 1];
-        int org = ft[l] >= 0; /* the root is nearer d_j */
+        long org = ft[l] >= 0; /* the root is nearer d_j */
         double c = ft[l] + wj / xm - wj1 / (gap2 - xm);
         dor[l] = org ? dl[l] : dl[l + 1];
         aj[l] = org ? 0.0 : -gap2;
@@ -283,7 +285,7 @@ MCT_INLINE size_t interior_roots(size_t k, double rs, rank1_ws *w) {
         disc = disc > 0 ? disc : 0.0;
         double q = 0.5 * (a + copysign(sqrt(disc), a));
         double r1 = q / c, r2 = b / q, mid = 0.5 * (lo[l] + hi[l]);
-        int in1 = r1 > lo[l] && r1 < hi[l], in2 = r2 > lo[l] && r2 < hi[l];
+        long in1 = (r1 > lo[l]) & (r1 < hi[l]), in2 = (r2 > lo[l]) & (r2 < hi[l]);
         x[l] = in1 ? r1 : (in2 ? r2 : mid);
         done[l] = 0.0;
     }
@@ -293,12 +295,13 @@ MCT_INLINE size_t interior_roots(size_t k, double rs, rank1_ws *w) {
     for (int it = 0; it < 60 && left > 0; it++) {
         secular_terms(k, L, A, w2, x, ft, fd, fb, err);
         left = 0;
-        for (size_t l = 0; l < L; l++) {
+        for (size_t l = 0; l < L; l++) { /* & and |, not && and ||: no branch, it vectorizes */
             double f = rinv + ft[l], xl = x[l], df = fd[l], dp = fb[l], dq = df - dp;
             double bound = 8.0 * err[l] + rinv + fabs(xl) * df;
-            int conv = done[l] != 0.0 || fabs(f) <= eps * bound;
-            lo[l] = f < 0 ? xl : lo[l];
-            hi[l] = f > 0 ? xl : hi[l];
+            long conv = (done[l] != 0.0) | (fabs(f) <= eps * bound);
+            double lol = f < 0 ? xl : lo[l], hil = f > 0 ? xl : hi[l];
+            lo[l] = lol;
+            hi[l] = hil;
             /* middle way: c + Dj^2 fb / (Dj - e) + Dj1^2 (fd - fb) / (Dj1 - e) = 0 */
             double dj = aj[l] - xl, dj1 = aj1[l] - xl;
             double c = f - dj * dp - dj1 * dq;
@@ -306,14 +309,14 @@ MCT_INLINE size_t interior_roots(size_t k, double rs, rank1_ws *w) {
             double disc = a * a - 4.0 * b * c;
             disc = disc > 0 ? disc : 0.0;
             double q = 0.5 * (a + copysign(sqrt(disc), a));
-            double x1 = xl + q / c, x2 = xl + b / q, mid = 0.5 * (lo[l] + hi[l]);
-            int in1 = x1 > lo[l] && x1 < hi[l], in2 = x2 > lo[l] && x2 < hi[l];
+            double x1 = xl + q / c, x2 = xl + b / q, mid = 0.5 * (lol + hil);
+            long in1 = (x1 > lol) & (x1 < hil), in2 = (x2 > lol) & (x2 < hil);
             double xn = in1 ? x1 : (in2 ? x2 : mid);
             /* a step that no longer moves x ends the lane too */
-            conv = conv || xn == xl || f == 0;
+            conv = conv | (xn == xl) | (f == 0);
             x[l] = conv ? xl : xn;
             done[l] = conv ? 1.0 : 0.0;
-            left += !conv;
+            left += (size_t)(1 - conv);
         }
     }
     /* s_j = d_o + t, t = x / (d_o + sqrt(d_o^2 + x)); delta_i = (d_i - d_o) - t, plus_i =
@@ -372,15 +375,16 @@ MCT_INLINE void secular_vectors(size_t n, size_t k, rank1_ws *w) {
     /* built in delta's place (column j of delta is no longer needed once column j of v is
      * made) */
     for (size_t j = 0; j < k; j++) {
-        double *vj = w->delta + j * k, nrm = 0;
-        const double *pj2 = w->plus + j * k;
-        for (size_t i = 0; i < k; i++) {
-            double vv = zh[i] / (vj[i] * pj2[i]);
-            vj[i] = vv;
-            nrm += vv * vv;
-        }
+        double *restrict vj = w->delta + j * k, nrm = 0;
+        const double *restrict pj2 = w->plus + j * k;
+        for (size_t i = 0; i < k; i++) vj[i] = zh[i] / (vj[i] * pj2[i]); /* vectorizes */
+        for (size_t i = 0; i < k; i++) nrm += vj[i] * vj[i];             /* in the order of i */
         nrm = 1.0 / sqrt(nrm);
-        for (size_t i = 0; i < k; i++) w->x[j * n + w->nd[i]] = vj[i] * nrm;
+        double *restrict xj = w->x + j * n;
+        if (k == n) /* nothing deflated: nd is the identity */
+            for (size_t i = 0; i < k; i++) xj[i] = vj[i] * nrm;
+        else
+            for (size_t i = 0; i < k; i++) xj[w->nd[i]] = vj[i] * nrm;
         w->last[j] = -nrm; /* z-row of [diag(d); zh^T] v_j: zh^T v_j = -nrm (secular equation) */
     }
 }
@@ -410,6 +414,23 @@ static void undeflate(size_t n, size_t k, size_t nrot, rank1_ws *w) {
     mct_secular_undeflate(n, k, w->defl, w->dw, w->rot, nrot, w->lam, w->x, w->last);
 }
 
+/* order: the indices of lam by descending value, equal values by ascending index (what a
+ * stable sort from the identity gives). The insertion sort starts from the reversed indices:
+ * the roots come ascending, so that without deflation it finds them in order (O(n); from the
+ * identity it would take O(n^2) moves). */
+static void value_order(size_t n, const double *lam, size_t *order) {
+    for (size_t c = 0; c < n; c++) order[c] = n - 1 - c;
+    for (size_t a = 1; a < n; a++) {
+        size_t v = order[a], b = a;
+        double kv = lam[v];
+        while (b > 0 && (lam[order[b - 1]] < kv || (lam[order[b - 1]] == kv && order[b - 1] > v))) {
+            order[b] = order[b - 1];
+            b--;
+        }
+        order[b] = v;
+    }
+}
+
 /* sigma descending and v (rows when transposed, else columns) in the input's order; u, when
  * not NULL, the left vectors of [diag(d); z^T]: A v_c = s_c u_c, its diagonal rows d_j v_c[j]
  * (no cancellation) and its z row from the secular equation, then normalized. */
@@ -418,11 +439,16 @@ MCT_INLINE void write_vectors(size_t n, const rank1_ws *w, double *sigma, double
     const double *x = w->x;
     const size_t *perm = w->perm, *order = w->order;
     for (size_t c = 0; c < n; c++) sigma[c] = w->lam[order[c]];
+    int ident = 1; /* perm is the identity where d came ascending (the downdate route's) */
+    for (size_t j = 0; j < n; j++) ident &= perm[j] == j;
     if (transposed) {
         for (size_t c = 0; c < n; c++) {
             const double *xc = x + order[c] * n;
             double *vc = v + c * n;
-            for (size_t j = 0; j < n; j++) vc[perm[j]] = xc[j];
+            if (ident)
+                memcpy(vc, xc, n * sizeof(double));
+            else
+                for (size_t j = 0; j < n; j++) vc[perm[j]] = xc[j];
         }
     } else {
         for (size_t j = 0; j < n; j++)
@@ -444,7 +470,7 @@ MCT_INLINE void write_vectors(size_t n, const rank1_ws *w, double *sigma, double
     }
 }
 
-MCT_CLONES
+MCT_CLONES MCT_NO_TRAPPING_MATH
 int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int relative,
                      double *sigma, double *v, int transposed, double *u, double *work,
                      size_t *iwork) {
@@ -468,8 +494,7 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
         secular_vectors(n, k, &w);
     }
     undeflate(n, k, nrot, &w);
-    for (size_t c = 0; c < n; c++) w.order[c] = c;
-    mct_sort_index(w.order, w.lam, n, 1);
+    value_order(n, w.lam, w.order);
     write_vectors(n, &w, sigma, v, transposed, u);
     if (scale != 1.0)
         for (size_t c = 0; c < n; c++) sigma[c] /= scale;
