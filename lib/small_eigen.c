@@ -4,7 +4,8 @@
  * iteration with Wilkinson shifts (EISPACK's tred2 and tql2, Martin, Reinsch and Wilkinson;
  * in the form of JAMA's EigenvalueDecomposition), both backward stable like LAPACK's dsyevd.
  * For n of 3 to 20 this runs 2 to 3 times faster than LAPACKE_dsyevd (measured against it on
- * machine A, 2026-12-17: n = 10 in 7.7 against 18.3 us, n = 3 in 0.8 against 2.3 us), whose
+ * machine A, 2026-12-17: n = 10 in 7.7 against 18.3 us, n = 3 in 0.8 against 2.3 us; with
+ * pythag for hypot, 2026-12-18: n = 10 in 6.1-9.0 against 8.6-12.5 us before), whose
  * cost at such sizes is mostly its own overhead (workspace queries, allocation, blocked
  * drivers for tiny blocks). tests/c/test_recognize.c checks the fast routes that use it
  * against the literal path; tests/c/test_secular.c checks it against dsyevd directly. */
@@ -15,7 +16,35 @@
 
 #define V(i, j) a[(i) * n + (j)]
 
-int mct_small_syev(double *restrict a, size_t n, double *restrict w, double *restrict e) {
+/* sqrt(a^2 + b^2) without overflow or harmful underflow, as LAPACK's dlapy2 (to about 1.5 ulp;
+ * libm's hypot rounds correctly and costs twice the latency, which the QL sweep's chain of
+ * rotations waits on). The sum of squares directly where the larger magnitude lies within
+ * 2^-500 .. 2^500, scaled by it elsewhere. */
+static inline double pythag(double a, double b) {
+    double x = fabs(a), y = fabs(b), w = x > y ? x : y, z = x > y ? y : x;
+    if (w > 0x1p-500 && w < 0x1p500) return sqrt(a * a + b * b);
+    if (!(w > 0) || !(w <= DBL_MAX)) return w + z; /* zero, infinity or NaN */
+    double q = z / w;
+    return w * sqrt(1.0 + q * q);
+}
+
+/* 1, or the power of two that brings the largest |a_ij| to [1, 2) where it lies outside
+ * 2^-500 .. 2^500 (a is scaled by it, exactly): LAPACK's dsyev scales so too. Far from 1 the
+ * Householder and QL steps' products of two entries would under- or overflow; then the values
+ * scale back and the vectors are the same. 0 where an entry is not finite. */
+static double scaled_matrix(double *a, size_t n) {
+    double big = 0;
+    for (size_t i = 0; i < n * n; i++) {
+        if (!(fabs(a[i]) <= DBL_MAX)) return 0.0;
+        big = fabs(a[i]) > big ? fabs(a[i]) : big;
+    }
+    if (big == 0 || (big >= 0x1p-500 && big <= 0x1p500)) return 1.0;
+    double s = ldexp(1.0, -ilogb(big));
+    for (size_t i = 0; i < n * n; i++) a[i] *= s;
+    return s;
+}
+
+static int small_syev(double *restrict a, size_t n, double *restrict w, double *restrict e) {
     if (n == 0) return 0;
     /* tred2: Householder reduction to tridiagonal form (w: diagonal, e: off-diagonal), the
      * transformations accumulated in V = a (V(i, j): component i of vector j) */
@@ -101,16 +130,14 @@ int mct_small_syev(double *restrict a, size_t n, double *restrict w, double *res
     double f = 0.0, tst1 = 0.0, eps = DBL_EPSILON;
     for (size_t l = 0; l < n; l++) {
         tst1 = fmax(tst1, fabs(w[l]) + fabs(e[l]));
+        /* e[n - 1] = 0 stops the search (were a NaN to arise, it would have run past the end) */
         size_t m = l;
-        while (m < n) {
-            if (fabs(e[m]) <= eps * tst1) break;
-            m++;
-        }
+        while (m < n - 1 && !(fabs(e[m]) <= eps * tst1)) m++;
         if (m > l) {
             int iter = 0;
             do {
                 if (++iter > 30 * (int)n) return -1;
-                double g = w[l], p = (w[l + 1] - g) / (2.0 * e[l]), r = hypot(p, 1.0);
+                double g = w[l], p = (w[l + 1] - g) / (2.0 * e[l]), r = pythag(p, 1.0);
                 if (p < 0) r = -r;
                 w[l] = e[l] / (p + r);
                 w[l + 1] = e[l] * (p + r);
@@ -126,7 +153,7 @@ int mct_small_syev(double *restrict a, size_t n, double *restrict w, double *res
                     s2 = s;
                     g = c * e[i];
                     h = c * p;
-                    r = hypot(p, e[i]);
+                    r = pythag(p, e[i]);
                     e[i + 1] = s * r;
                     s = e[i] / r;
                     c = p / r;
@@ -168,4 +195,14 @@ int mct_small_syev(double *restrict a, size_t n, double *restrict w, double *res
     }
     return 0;
 }
+
+int mct_small_syev(double *restrict a, size_t n, double *restrict w, double *restrict e) {
+    double s = scaled_matrix(a, n);
+    if (s == 0.0) return -1;
+    int info = small_syev(a, n, w, e);
+    if (s != 1.0)
+        for (size_t i = 0; i < n; i++) w[i] /= s;
+    return info;
+}
+
 #undef V

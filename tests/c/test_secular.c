@@ -333,12 +333,16 @@ static void lanes_vs_dlasd4(void) {
 /* small_eigen.c (the fast routes' M x M and N x N eigenproblems) against LAPACK's dsyevd:
  * eigenvalues ascending and within 1e-13 ||A|| of dsyevd's, residual A v - w v and the
  * vectors' orthogonality within 1e-13 n; random, graded (8 decades), repeated eigenvalues
- * (I + a rank-one), diagonal and zero matrices. */
+ * (I + a rank-one), diagonal and zero matrices, each also scaled by 1e-300 and 1e300 (where
+ * the QL rotations' sums of squares would under- or overflow unscaled). */
 static void small_eigen(void) {
     const size_t sizes[] = {1, 2, 3, 5, 10, 17, 24};
+    const double scales[] = {1.0, 1e-300, 1e300};
     double worst = 0;
     for (size_t a = 0; a < sizeof sizes / sizeof sizes[0]; a++)
-        for (int kind = 0; kind < 5; kind++) {
+        for (int kind = 0; kind < 5 * 3; kind++) {
+            double sc = scales[kind / 5];
+            int form = kind % 5;
             size_t n = sizes[a];
             double *b = rand_array(n * n), *g = malloc(n * n * sizeof(double));
             double *v = malloc(n * n * sizeof(double)), *l = malloc(n * n * sizeof(double));
@@ -349,11 +353,11 @@ static void small_eigen(void) {
                     double x = 0;
                     for (size_t k = 0; k < n; k++)
                         x += b[i * n + k] * b[j * n + k] *
-                             (kind == 1 ? pow(10.0, -8.0 * (double)k / (double)n) : 1.0);
-                    if (kind == 2) x = (i == j) + b[i] * b[j];
-                    if (kind == 3) x = i == j ? (double)(i % 3) : 0.0;
-                    if (kind == 4) x = 0.0;
-                    g[i * n + j] = x;
+                             (form == 1 ? pow(10.0, -8.0 * (double)k / (double)n) : 1.0);
+                    if (form == 2) x = (i == j) + b[i] * b[j];
+                    if (form == 3) x = i == j ? (double)(i % 3) : 0.0;
+                    if (form == 4) x = 0.0;
+                    g[i * n + j] = x * sc;
                 }
             for (size_t i = 0; i < n * n; i++) nrm = fmax(nrm, fabs(g[i]));
             memcpy(v, g, n * n * sizeof(double));
@@ -391,6 +395,14 @@ static void small_eigen(void) {
             free(wl);
             free(e);
         }
+    /* a NaN or an infinity is refused (the QL search for a negligible e[m] relies on e[n-1] =
+     * 0 being found: with a NaN in tst1 it ran past the end and wrote there) */
+    for (int bad = 0; bad < 2; bad++) {
+        double g[9] = {2, 1, 0, 1, 2, 1, 0, 1, 2}, w[3], e[3];
+        g[4] = bad ? INFINITY : NAN;
+        CHECK(mct_small_syev(g, 3, w, e) != 0, "small_syev with %s: not refused",
+              bad ? "inf" : "NaN");
+    }
     printf("small symmetric eigenproblems vs dsyevd: worst of values, residual, orthogonality "
            "%.2g\n",
            worst);
