@@ -86,9 +86,12 @@ if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(lib/tensor.c PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  # The secular roots' loops over lanes (lib/secular.c) call sqrt: without errno to set (the
-  # library reads none of libm's) it is one instruction, and the loops vectorize.
-  set_source_files_properties(lib/secular.c PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+  # lib/secular.c: its loops over the roots' lanes call sqrt, which without errno to set (the
+  # library reads none of libm's) is one instruction, so that they vectorize; no FMA
+  # contraction, so that a root's arithmetic is the same in its vectorized and scalar loops
+  # and in every clone (the same bits on every x86-64 CPU).
+  set_source_files_properties(lib/secular.c PROPERTIES COMPILE_OPTIONS
+                              "-fno-math-errno;-ffp-contract=off")
 endif()
 
 # The dependencies are PRIVATE: the public header has no OpenCL or LAPACK type, so users of the

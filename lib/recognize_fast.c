@@ -374,10 +374,15 @@ static int svd_rank1(size_t n, const double *d, const double *z, double *sigma, 
  * Up to 24 rows small_eigen.c (2-3x faster there), else column-major LAPACK on the
  * symmetric g: no transposes; either way vector a (ascending order) lands in row a of g. */
 static int gram_factor(double *g, size_t n, double *w, const double *old, size_t rank, double *ut) {
-    double e[24];
-    int bad = n <= 24
-                  ? mct_small_syev(g, n, w, e)
-                  : LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w);
+    double e[24], g0[24 * 24];
+    int bad = -1;
+    if (n <= 24) { /* small_eigen.c, or LAPACK where it gives up (its refusals, mct_small_syev) */
+        memcpy(g0, g, n * n * sizeof(double));
+        bad = mct_small_syev(g, n, w, e);
+        if (bad) memcpy(g, g0, n * n * sizeof(double));
+    }
+    if (bad)
+        bad = LAPACKE_dsyevd(LAPACK_COL_MAJOR, 'V', 'U', (lapack_int)n, g, (lapack_int)n, w);
     if (bad != 0) return -1;
     for (size_t a = 0; a < rank; a++) {
         const double *v = g + (n - 1 - a) * n; /* the a-th largest */

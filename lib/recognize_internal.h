@@ -105,7 +105,9 @@ typedef struct {
 
 /* small_eigen.c: the eigenvalues (w, ascending) and eigenvectors (the rows of a, in w's order)
  * of the symmetric n x n a (destroyed); e: n doubles of scratch. 0, or -1 when an entry is
- * not finite or the QL iteration did not converge (30 n steps). Any finite scale. */
+ * not finite, the QL iteration did not converge (30 n steps) or its results are not finite
+ * (entries spanning more than about 2^1000: LAPACK's dsyevd is the fallback). Any finite
+ * scale. */
 int mct_small_syev(double *a, size_t n, double *w, double *e);
 
 /* recognize_fast.c */

@@ -66,26 +66,27 @@ static size_t carved(size_t n) { return 7 * n + 3 * n * n + 4 * n + 13 * n; }
 /* rank1_carve's doubles, then d and z scaled (scaled_input) */
 size_t mct_rank1_svd_work(size_t n) { return carved(n) + 2 * n; }
 
-/* 1, or the power of two that brings max(|d|, |z|) to [1, 2) where it is outside [2^-200,
- * 2^200] (then *d and *z point at the scaled copies in `room`, 2 n doubles): the values scale
- * by it and the vectors do not, so it is exact, and at ordinary scales nothing changes. Far
- * from 1 the secular terms, the squares of the deflation tests and rho = inf's cap (d_max^2 /
- * eps^2) would under- or overflow. */
-static double scaled_input(size_t n, const double **d, const double **z, double *room) {
+/* 0, or the power of two e (2^e) that brings max(|d|, |z|) to [1, 2) where it is outside
+ * [2^-200, 2^200] (then *d and *z point at the scaled copies in `room`, 2 n doubles): the
+ * values scale by it and the vectors do not, so it is exact, and at ordinary scales nothing
+ * changes. Far from 1 the secular terms, the squares of the deflation tests and rho = inf's
+ * cap (d_max^2 / eps^2) would under- or overflow. By ldexp, not by a factor: below 2^-1023
+ * the factor 2^e itself would overflow. */
+static int scaled_input(size_t n, const double **d, const double **z, double *room) {
     double big = 0;
     for (size_t j = 0; j < n; j++) {
         if (fabs((*d)[j]) > big) big = fabs((*d)[j]);
         if (fabs((*z)[j]) > big) big = fabs((*z)[j]);
     }
-    if (big == 0 || !isfinite(big) || (big >= 0x1p-200 && big <= 0x1p200)) return 1.0;
-    double s = ldexp(1.0, -ilogb(big));
+    if (big == 0 || !isfinite(big) || (big >= 0x1p-200 && big <= 0x1p200)) return 0;
+    int e = -ilogb(big);
     for (size_t j = 0; j < n; j++) {
-        room[j] = (*d)[j] * s;
-        room[n + j] = (*z)[j] * s;
+        room[j] = ldexp((*d)[j], e);
+        room[n + j] = ldexp((*z)[j], e);
     }
     *d = room;
     *z = room + n;
-    return s;
+    return e;
 }
 
 static rank1_ws rank1_carve(size_t n, double *work, size_t *iwork) {
@@ -238,6 +239,64 @@ MCT_INLINE void secular_terms(size_t k, size_t L, const double *restrict A,
     }
 }
 
+/* GCC: the loop's arrays do not overlap (lane_step's restrict pointers are lost to the
+ * vectorizer once inlined, and eleven of them are too many to check at run time) */
+#if defined(__GNUC__) && !defined(__clang__)
+#define MCT_IVDEP _Pragma("GCC ivdep")
+#else
+#define MCT_IVDEP
+#endif
+
+/* interior_roots' step of lane l from its terms at x (secular_terms): the bracket shrinks
+ * with the sign of f, then Li's middle way (c + Dj^2 fb / (Dj - e) + Dj1^2 (fd - fb) / (Dj1 -
+ * e) = 0) inside it, bisection where it leaves it. Returns 1 where the lane has converged (it
+ * was, |f| <= eps * its evaluation's error bound, f = 0, or the step no longer moves x), and
+ * then leaves x as it was. & and |, not && and ||: no branch, so that the loop over lanes
+ * vectorizes. */
+MCT_INLINE size_t lane_step(size_t l, double rinv, const double *restrict ft,
+                            const double *restrict fd, const double *restrict fb,
+                            const double *restrict err, const double *restrict aj,
+                            const double *restrict aj1, double *restrict x, double *restrict lo,
+                            double *restrict hi, double *restrict done) {
+    double f = rinv + ft[l], xl = x[l], df = fd[l], dp = fb[l], dq = df - dp;
+    double bound = 8.0 * err[l] + rinv + fabs(xl) * df;
+    long conv = (done[l] != 0.0) | (fabs(f) <= DBL_EPSILON * bound);
+    double lol = f < 0 ? xl : lo[l], hil = f > 0 ? xl : hi[l];
+    lo[l] = lol;
+    hi[l] = hil;
+    double dj = aj[l] - xl, dj1 = aj1[l] - xl;
+    double c = f - dj * dp - dj1 * dq;
+    double a = f * (dj + dj1) - dj * dj1 * df, b = f * dj * dj1;
+    double disc = a * a - 4.0 * b * c;
+    disc = disc > 0 ? disc : 0.0;
+    double q = 0.5 * (a + copysign(sqrt(disc), a));
+    double x1 = xl + q / c, x2 = xl + b / q, mid = 0.5 * (lol + hil);
+    long in1 = (x1 > lol) & (x1 < hil), in2 = (x2 > lol) & (x2 < hil);
+    double xn = in1 ? x1 : (in2 ? x2 : mid);
+    conv = conv | (xn == xl) | (f == 0);
+    x[l] = conv ? xl : xn;
+    done[l] = conv ? 1.0 : 0.0;
+    return (size_t)conv;
+}
+
+/* secular_terms for lane l alone (the same sums, in the same order) */
+MCT_INLINE void lane_terms(size_t k, size_t L, size_t l, const double *restrict A,
+                           const double *restrict w2, const double *restrict x, double *restrict ft,
+                           double *restrict fd, double *restrict fb, double *restrict err) {
+    double a = 0, b = 0, c = 0, e = 0, xl = x[l];
+    for (size_t i = 0; i < k; i++) {
+        double r = 1.0 / (A[i * L + l] - xl), t = w2[i] * r, tr = t * r;
+        a += t;
+        e += fabs(t);
+        b += tr;
+        c += r < 0 ? tr : 0.0;
+    }
+    ft[l] = a;
+    fd[l] = b;
+    fb[l] = c;
+    err[l] = e;
+}
+
 /* The k - 1 interior roots s_j in (d_j, d_{j+1}) of f(s) = 1/rs + sum_i w_i^2 / (d_i^2 - s^2),
  * all at once: lane j holds root j, and every loop runs over the lanes, so that it
  * vectorizes (one division per term and lane; no branch in the loops over terms). The
@@ -253,7 +312,7 @@ MCT_INLINE void secular_terms(size_t k, size_t L, const double *restrict A,
  * are marked by lam[j] = -1 (the caller solves those by dlasd4). */
 MCT_INLINE size_t interior_roots(size_t k, double rs, rank1_ws *w) {
     const size_t L = k - 1;
-    const double *restrict dl = w->dl, eps = DBL_EPSILON, rinv = 1.0 / rs;
+    const double *restrict dl = w->dl, rinv = 1.0 / rs;
     double *restrict lane = w->lane, *restrict A = w->plus; /* A: k x L, overwritten below */
     double *restrict x = lane, *restrict lo = x + L, *restrict hi = lo + L, *restrict aj = hi + L;
     double *restrict aj1 = aj + L, *restrict ft = aj1 + L, *restrict fd = ft + L;
@@ -291,32 +350,25 @@ MCT_INLINE size_t interior_roots(size_t k, double rs, rank1_ws *w) {
     }
     for (size_t i = 0; i < k; i++)
         for (size_t l = 0; l < L; l++) A[i * L + l] = (dl[i] - dor[l]) * (dl[i] + dor[l]);
+    /* every lane at once while many are left; the last few (at most a quarter: usually one or
+     * two, for a step or two) each alone, the terms of that lane only. A lane's arithmetic is
+     * the same either way: secular.c is compiled without contracting products and sums into
+     * FMAs (CMakeLists.txt), which the vectorized and the scalar code would do differently. */
     size_t left = L;
     for (int it = 0; it < 60 && left > 0; it++) {
-        secular_terms(k, L, A, w2, x, ft, fd, fb, err);
-        left = 0;
-        for (size_t l = 0; l < L; l++) { /* & and |, not && and ||: no branch, it vectorizes */
-            double f = rinv + ft[l], xl = x[l], df = fd[l], dp = fb[l], dq = df - dp;
-            double bound = 8.0 * err[l] + rinv + fabs(xl) * df;
-            long conv = (done[l] != 0.0) | (fabs(f) <= eps * bound);
-            double lol = f < 0 ? xl : lo[l], hil = f > 0 ? xl : hi[l];
-            lo[l] = lol;
-            hi[l] = hil;
-            /* middle way: c + Dj^2 fb / (Dj - e) + Dj1^2 (fd - fb) / (Dj1 - e) = 0 */
-            double dj = aj[l] - xl, dj1 = aj1[l] - xl;
-            double c = f - dj * dp - dj1 * dq;
-            double a = f * (dj + dj1) - dj * dj1 * df, b = f * dj * dj1;
-            double disc = a * a - 4.0 * b * c;
-            disc = disc > 0 ? disc : 0.0;
-            double q = 0.5 * (a + copysign(sqrt(disc), a));
-            double x1 = xl + q / c, x2 = xl + b / q, mid = 0.5 * (lol + hil);
-            long in1 = (x1 > lol) & (x1 < hil), in2 = (x2 > lol) & (x2 < hil);
-            double xn = in1 ? x1 : (in2 ? x2 : mid);
-            /* a step that no longer moves x ends the lane too */
-            conv = conv | (xn == xl) | (f == 0);
-            x[l] = conv ? xl : xn;
-            done[l] = conv ? 1.0 : 0.0;
-            left += (size_t)(1 - conv);
+        if (4 * left > L) {
+            secular_terms(k, L, A, w2, x, ft, fd, fb, err);
+            left = 0;
+            MCT_IVDEP
+            for (size_t l = 0; l < L; l++)
+                left += 1 - lane_step(l, rinv, ft, fd, fb, err, aj, aj1, x, lo, hi, done);
+        } else {
+            left = 0;
+            for (size_t l = 0; l < L; l++)
+                if (done[l] == 0.0) {
+                    lane_terms(k, L, l, A, w2, x, ft, fd, fb, err);
+                    left += 1 - lane_step(l, rinv, ft, fd, fb, err, aj, aj1, x, lo, hi, done);
+                }
         }
     }
     /* s_j = d_o + t, t = x / (d_o + sqrt(d_o^2 + x)); delta_i = (d_i - d_o) - t, plus_i =
@@ -475,7 +527,7 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
                      double *sigma, double *v, int transposed, double *u, double *work,
                      size_t *iwork) {
     if (n == 0) return 0;
-    double scale = scaled_input(n, &d, &z, work + carved(n));
+    int scale = scaled_input(n, &d, &z, work + carved(n));
     rank1_ws w = rank1_carve(n, work, iwork);
     size_t nrot;
     double nw2;
@@ -496,8 +548,8 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
     undeflate(n, k, nrot, &w);
     value_order(n, w.lam, w.order);
     write_vectors(n, &w, sigma, v, transposed, u);
-    if (scale != 1.0)
-        for (size_t c = 0; c < n; c++) sigma[c] /= scale;
+    if (scale != 0)
+        for (size_t c = 0; c < n; c++) sigma[c] = ldexp(sigma[c], -scale);
     return 0;
 }
 

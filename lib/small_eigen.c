@@ -28,20 +28,24 @@ static inline double pythag(double a, double b) {
     return w * sqrt(1.0 + q * q);
 }
 
-/* 1, or the power of two that brings the largest |a_ij| to [1, 2) where it lies outside
- * 2^-500 .. 2^500 (a is scaled by it, exactly): LAPACK's dsyev scales so too. Far from 1 the
- * Householder and QL steps' products of two entries would under- or overflow; then the values
- * scale back and the vectors are the same. 0 where an entry is not finite. */
-static double scaled_matrix(double *a, size_t n) {
+/* Where the largest |a_ij| lies outside 2^-500 .. 2^500, a is scaled by the power of two 2^e
+ * that brings it to [1, 2) (by ldexp: below 2^-1023 the factor 2^e would overflow; exact, but
+ * for entries below 2^-1022 / 2^e, which become subnormal or zero, negligible against the
+ * largest); e, or 0 where no scaling is needed. Far from 1 the Householder and QL steps'
+ * products of two entries would under- or overflow; the values scale back and the vectors
+ * are the same. (LAPACK's dsyev scales too, to the edge of its safe range.) *ok: 0 where an
+ * entry is not finite. */
+static int scaled_matrix(double *a, size_t n, int *ok) {
     double big = 0;
+    *ok = 1;
     for (size_t i = 0; i < n * n; i++) {
-        if (!(fabs(a[i]) <= DBL_MAX)) return 0.0;
+        if (!(fabs(a[i]) <= DBL_MAX)) *ok = 0;
         big = fabs(a[i]) > big ? fabs(a[i]) : big;
     }
-    if (big == 0 || (big >= 0x1p-500 && big <= 0x1p500)) return 1.0;
-    double s = ldexp(1.0, -ilogb(big));
-    for (size_t i = 0; i < n * n; i++) a[i] *= s;
-    return s;
+    if (!*ok || big == 0 || (big >= 0x1p-500 && big <= 0x1p500)) return 0;
+    int e = -ilogb(big);
+    for (size_t i = 0; i < n * n; i++) a[i] = ldexp(a[i], e);
+    return e;
 }
 
 static int small_syev(double *restrict a, size_t n, double *restrict w, double *restrict e) {
@@ -197,11 +201,14 @@ static int small_syev(double *restrict a, size_t n, double *restrict w, double *
 }
 
 int mct_small_syev(double *restrict a, size_t n, double *restrict w, double *restrict e) {
-    double s = scaled_matrix(a, n);
-    if (s == 0.0) return -1;
+    int ok, s = scaled_matrix(a, n, &ok);
+    if (!ok) return -1;
     int info = small_syev(a, n, w, e);
-    if (s != 1.0)
-        for (size_t i = 0; i < n; i++) w[i] /= s;
+    /* entries spanning more than about 2^1000 can still overflow a QL shift (dsyevd copes) */
+    for (size_t i = 0; i < n && info == 0; i++) info = isfinite(w[i]) ? 0 : -1;
+    for (size_t i = 0; i < n * n && info == 0; i++) info = isfinite(a[i]) ? 0 : -1;
+    if (s != 0)
+        for (size_t i = 0; i < n; i++) w[i] = ldexp(w[i], -s);
     return info;
 }
 

@@ -403,6 +403,27 @@ static void small_eigen(void) {
         CHECK(mct_small_syev(g, 3, w, e) != 0, "small_syev with %s: not refused",
               bad ? "inf" : "NaN");
     }
+    /* subnormal entries (the scaling's factor 2^e would overflow there): [[2t, t], [t, 2t]],
+     * t = 2^-1060, has the values t and 3t, both exact */
+    {
+        const double t = 0x1p-1060;
+        double g[4] = {2 * t, t, t, 2 * t}, w[2], e[2];
+        CHECK(mct_small_syev(g, 2, w, e) == 0, "small_syev subnormal: refused");
+        CHECK(fabs(w[0] - t) <= 0x1p-1073 && fabs(w[1] - 3 * t) <= 0x1p-1073,
+              "small_syev subnormal: values %a %a (want %a %a)", w[0], w[1], t, 3 * t);
+    }
+    /* entries spanning 2^1055 (a review's find): a QL shift overflows; the answer must be a
+     * refusal (the recognizer then asks dsyevd), never NaN values with success */
+    {
+        double g[9] = {0, 0, -0x1.e9f486bd3b571p-613, 0, -0x1.30e8915de8163p+309,
+                       0x1.ae54bdbc77f7bp+442, -0x1.e9f486bd3b571p-613, 0x1.ae54bdbc77f7bp+442,
+                       0x1.9fe38a465002ap+293};
+        double w[3], e[3];
+        int info = mct_small_syev(g, 3, w, e);
+        int finite = isfinite(w[0]) && isfinite(w[1]) && isfinite(w[2]);
+        CHECK(info != 0 || finite, "small_syev wide range: success with values %g %g %g", w[0],
+              w[1], w[2]);
+    }
     printf("small symmetric eigenproblems vs dsyevd: worst of values, residual, orthogonality "
            "%.2g\n",
            worst);
@@ -442,6 +463,24 @@ static void extreme_scales(void) {
             CHECK(ev <= 4 * DBL_EPSILON, "scale %g relative %d: values %.3g", scales[k], relative,
                   ev);
             CHECK(vd <= 1e-13, "scale %g relative %d: vectors %.3g", scales[k], relative, vd);
+        }
+    }
+    /* subnormal d and z (the scaling's factor 2^e would overflow there): the same values as
+     * the problem scaled up exactly by 2^1040, scaled back (to subnormal precision) */
+    {
+        double dd[2] = {0x1p-1040, 0x1p-1030}, zz[2] = {0x1p-1035, 0x1p-1036}, s2[2], v2[4];
+        double du[2], zu[2], su[2], vu[4];
+        for (size_t i = 0; i < 2; i++) {
+            du[i] = ldexp(dd[i], 1040);
+            zu[i] = ldexp(zz[i], 1040);
+        }
+        CHECK(mct_rank1_svd_ex(2, dd, zz, 1.0, 0, s2, v2, 1, NULL, work, iwork) == 0 &&
+                  mct_rank1_svd_ex(2, du, zu, 1.0, 0, su, vu, 1, NULL, work, iwork) == 0,
+              "subnormal scale: a solve failed");
+        for (size_t c = 0; c < 2; c++) {
+            double want = ldexp(su[c], -1040);
+            CHECK(isfinite(s2[c]) && fabs(s2[c] - want) <= 4 * DBL_EPSILON * want + 0x1p-1073,
+                  "subnormal scale: value %zu %a, want %a", c, s2[c], want);
         }
     }
     free(work);
