@@ -1,6 +1,7 @@
 /* test_recognize.c - the recognizer: fast path == literal path, and its well-definedness. */
 #define _POSIX_C_SOURCE 200809L /* setenv */
 #include "testutil.h"
+#include "../../lib/recognize_internal.h" /* mct_pass_over_t */
 
 #include <cblas.h> /* openblas_{get,set}_num_threads */
 
@@ -295,6 +296,38 @@ static void determinism(void) {
     free(e);
 }
 
+/* The host's pass over T (recognize_batch.c) sums every entry by fma() in the order of t,
+ * whichever kernel runs it (AVX-512 intrinsics, or the clones of the loop) and whatever the
+ * block of queries or the chunk of rows: bit for bit a naive loop's sums. Shapes with r3 below,
+ * at and past a multiple of 32 columns, T past one chunk of rows, blocks of queries of 16 and
+ * 64 and a lone last query. */
+static void pass_over_t(void) {
+    const size_t r3s[] = {1, 5, 30, 32, 33, 70}, ts[] = {1, 7, 1300}, ns[] = {1, 2, 17, 300};
+    size_t bad = 0, cases = 0;
+    for (size_t a = 0; a < sizeof r3s / sizeof r3s[0]; a++)
+        for (size_t b = 0; b < sizeof ts / sizeof ts[0]; b++)
+            for (size_t c = 0; c < sizeof ns / sizeof ns[0]; c++) {
+                size_t r3 = r3s[a], t = ts[b], n = ns[c];
+                double *u3 = rand_array(t * r3), *rows = rand_array(n * t);
+                double *proj = malloc(n * r3 * sizeof(double));
+                CHECK(mct_pass_over_t(u3, t, r3, rows, n, proj) == 0, "pass r3=%zu T=%zu n=%zu",
+                      r3, t, n);
+                for (size_t q = 0; q < n; q++)
+                    for (size_t e = 0; e < r3; e++) {
+                        double s = 0.0;
+                        for (size_t u = 0; u < t; u++) s = fma(rows[q * t + u], u3[u * r3 + e], s);
+                        bad += memcmp(&s, &proj[q * r3 + e], sizeof s) != 0;
+                    }
+                cases++;
+                free(u3);
+                free(rows);
+                free(proj);
+            }
+    CHECK(bad == 0, "pass over T: %zu entries differ from the naive fma loop's bits", bad);
+    printf("pass over T: %zu shapes, %zu entries differ from the naive fixed-order sum\n", cases,
+           bad);
+}
+
 int main(void) {
     /* OpenBLAS at 2 threads from the start whatever OPENBLAS_NUM_THREADS says (the
      * scripts set 1), so that every loop below runs the guard of parallel.c */
@@ -319,6 +352,7 @@ int main(void) {
     routes();
     blas_threads(blas0);
     determinism();
+    pass_over_t();
     mct_context_destroy(ctx);
     return test_report("test_recognize");
 }
