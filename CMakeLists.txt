@@ -61,7 +61,7 @@ add_custom_command(
   COMMENT "Embedding OpenCL kernel sources")
 
 set(MCT_SOURCES lib/status.c lib/kernels.c lib/context.c lib/tensor.c lib/linalg.c lib/secular.c
-                lib/small_eigen.c lib/parallel.c lib/headroom.c lib/hosvd.c lib/hosvd_host.c
+                lib/small_eigen.c lib/small_gemm.c lib/parallel.c lib/headroom.c lib/hosvd.c lib/hosvd_host.c
                 lib/hosvd_tall.c
                 lib/database.c lib/recognize.c lib/recognize_fast.c lib/recognize_batch.c
                 lib/recognize_cauchy.c lib/multilinear.c lib/nearest.c lib/loso.c lib/secular_cl.c

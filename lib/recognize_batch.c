@@ -245,13 +245,13 @@ cleanup:;
     return st;
 }
 
-/* The host's version of device_cores for one problem, by OpenBLAS, without forming
+/* The host's version of device_cores for one problem (small_gemm.c), without forming
  * Y: T1 = U1t x (the K x bc base as M x N bc), then cell k's row as a correction;
  * T2 = T1 x2 U2t; Z = T2 Pt^T. bc = r3 (the bases route and the svd path: the R-th
  * coordinate is zero except in row k, a correction too) or R (the downdate route).
- * Scratch: t1 (r1 N R), t2 (r1 r2 R), zn (L). Then the comparison. */
+ * Scratch: t1 (r1 N R), t2 (r1 r2 R), zn (L), ptt (R r3). Then the comparison. */
 static double host_core(const mct_recognizer *r, const mct_candidate *cand, size_t k, double *t1,
-                        double *t2, double *zn) {
+                        double *t2, double *zn, double *ptt) {
     size_t M = r->m, N = r->n, r1 = r->r[0], r2 = r->r[1], r3 = r->r[2], R = r3 + 1;
     const double *base = cand->base, *yk = cand->yk, *u1t = cand->u1t, *u2t = cand->u2t;
     const double *pt = cand->pt;
@@ -259,8 +259,7 @@ static double host_core(const mct_recognizer *r, const mct_candidate *cand, size
     size_t ik = k / N, jk = k % N;
     int extra = bc == r3;
     double *t1x = t1 + r1 * N * bc, *t2x = t2 + r1 * r2 * bc;
-    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r1, (int)(N * bc), (int)M, 1.0, u1t,
-                (int)M, base, (int)(N * bc), 0.0, t1, (int)(N * bc));
+    mct_small_gemm(r1, N * bc, M, u1t, M, base, N * bc, t1, N * bc);
     const double *bk = base + k * bc;
     for (size_t a = 0; a < r1; a++) {
         double u = u1t[a * M + ik];
@@ -269,14 +268,14 @@ static double host_core(const mct_recognizer *r, const mct_candidate *cand, size
         if (extra) t1x[a] = u * yk[r3]; /* T1[a, jk, r3]; zero for every other j */
     }
     for (size_t a = 0; a < r1; a++) {
-        cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, (int)r2, (int)bc, (int)N, 1.0, u2t,
-                    (int)N, t1 + a * N * bc, (int)bc, 0.0, t2 + a * r2 * bc, (int)bc);
+        mct_small_gemm(r2, bc, N, u2t, N, t1 + a * N * bc, bc, t2 + a * r2 * bc, bc);
         if (extra)
             for (size_t b = 0; b < r2; b++) t2x[a * r2 + b] = u2t[b * N + jk] * t1x[a];
     }
-    /* Z (r1 r2 x r3) = T2 Pt[:, :bc]^T (+ t2x Pt[:, r3]^T) */
-    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, (int)(r1 * r2), (int)r3, (int)bc, 1.0, t2,
-                (int)bc, pt, (int)R, 0.0, zn, (int)r3);
+    /* Z (r1 r2 x r3) = T2 Pt[:, :bc]^T (+ t2x Pt[:, r3]^T), Pt^T formed in ptt (bc x r3) */
+    for (size_t e = 0; e < bc; e++)
+        for (size_t c = 0; c < r3; c++) ptt[e * r3 + c] = pt[c * R + e];
+    mct_small_gemm(r1 * r2, r3, bc, t2, bc, ptt, r3, zn, r3);
     if (extra)
         cblas_dger(CblasRowMajor, (int)(r1 * r2), (int)r3, 1.0, t2x, 1, pt + r3, (int)R, zn,
                    (int)r3);
@@ -326,9 +325,9 @@ static void batch_worker(void *arg, unsigned tid) {
     int ok = mct_cand_scratch_init(r, r->route != MCT_ROUTE_BASES, r->route != MCT_ROUTE_SVD, &w);
     /* host products: one problem's factors, T1, T2 and its core per thread */
     size_t fsz = r1 * M + r2 * N + r3 * R + R;
-    size_t hsz = K * R + r1 * N * R + r1 * r2 * R + r1 * r2 * r3 + fsz;
+    size_t hsz = K * R + r1 * N * R + r1 * r2 * R + r1 * r2 * r3 + R * r3 + fsz;
     double *hw = host ? malloc(hsz * sizeof(double)) : NULL;
-    double *hf = hw ? hw + (hsz - fsz) : NULL;
+    double *hf = hw ? hw + (hsz - fsz) : NULL, *ptt = hf ? hf - R * r3 : NULL;
     if (host && !hw) ok = 0;
     if (!ok) atomic_store(&j->loop.failed, 2);
     double tf = 0, tp = 0;
@@ -354,7 +353,7 @@ static void batch_worker(void *arg, unsigned tid) {
                 j->scores[p] = query_route(r, j->qb, q) == MCT_ROUTE_DOWNDATE &&
                                        c.bc >= mct_cauchy_min_poles()
                                    ? mct_cauchy_core(r, &c, k, &w, t1, t2, zn)
-                                   : host_core(r, &c, k, t1, t2, zn);
+                                   : host_core(r, &c, k, t1, t2, zn, ptt);
                 tp += wall() - tb;
             }
         }

@@ -6,7 +6,9 @@
  *   recognize_fast.c   the fast routes' setup and every route's per-candidate factors, with
  *                      their sign alignment
  *   small_eigen.c      the candidates' small symmetric eigenproblems (modes 1 and 2)
- * The calls run one way: recognize.c -> recognize_batch.c -> recognize_fast.c -> small_eigen.c.
+ *   small_gemm.c       the small matrix products of the host's candidate cores
+ * The calls run one way: recognize.c -> recognize_batch.c -> recognize_fast.c -> small_eigen.c,
+ * and recognize_batch.c -> small_gemm.c.
  *
  * Paths and routes (docs/design.md): the literal path decomposes every substituted tensor
  * again; the compressed paths (fast and svd) work in the (r3 + 1)-dimensional coordinates of
@@ -109,6 +111,12 @@ typedef struct {
  * (entries spanning more than about 2^1000: LAPACK's dsyevd is the fallback). Any finite
  * scale. */
 int mct_small_syev(double *a, size_t n, double *w, double *e);
+
+/* small_gemm.c: C = A B, row-major (A m x k, B k x n, C m x n, leading dimensions lda, ldb, ldc;
+ * C overwritten, not read). Below m n k = 32768, where dgemm's call overhead dominates, its own
+ * kernel (each entry summed in the order of k); from there on, dgemm. */
+void mct_small_gemm(size_t m, size_t n, size_t k, const double *a, size_t lda, const double *b,
+                    size_t ldb, double *c, size_t ldc);
 
 /* recognize_fast.c */
 /* For factor column c of the new decomposition (nw: rows x kn), the sign that aligns it with

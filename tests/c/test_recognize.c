@@ -1,9 +1,10 @@
 /* test_recognize.c - the recognizer: fast path == literal path, and its well-definedness. */
 #define _POSIX_C_SOURCE 200809L /* setenv */
 #include "testutil.h"
-#include "../../lib/recognize_internal.h" /* mct_pass_over_t */
+#include "../../lib/recognize_internal.h" /* mct_pass_over_t, mct_small_gemm */
 
 #include <cblas.h> /* openblas_{get,set}_num_threads */
+#include <float.h>
 
 static mct_context *ctx;
 static mct_products g_products = MCT_PRODUCTS_AUTO;
@@ -328,6 +329,54 @@ static void pass_over_t(void) {
            bad);
 }
 
+/* small_gemm.c (the host's candidate cores) against a naive loop in the order of k: within
+ * 4 eps of the sum of |products| at every entry (its kernel and the FMA clones round once a
+ * step, the baseline clone twice; dgemm from m n k = 32768 on, in its own order), over edge
+ * shapes (0, 1 and either side of the kernel's 4 rows and 16 columns), leading dimensions past
+ * the width, and magnitudes 1e-300 and 1e300 (from entries of 1e-150 and 1e150); C's padding
+ * left untouched. */
+static void small_gemm_vs_loops(void) {
+    const size_t dims[] = {0, 1, 3, 4, 5, 15, 16, 17, 31, 33};
+    const size_t nd = sizeof dims / sizeof dims[0];
+    const double mags[] = {1.0, 1e-150, 1e150};
+    double worst = 0;
+    size_t bad = 0, padding = 0;
+    for (size_t a = 0; a < nd; a++)
+        for (size_t b = 0; b < nd; b++)
+            for (size_t c = 0; c < nd; c += 3)
+                for (size_t g = 0; g < 3; g++) {
+                    size_t m = dims[a], n = dims[b], k = dims[c] + (g == 1);
+                    size_t lda = k + 2, ldb = n + 3, ldc = n + 1;
+                    double *A = rand_array(m * lda + 1), *B = rand_array(k * ldb + 1);
+                    double *C = malloc((m * ldc + 1) * sizeof(double));
+                    for (size_t e = 0; e < m * lda; e++) A[e] *= mags[g];
+                    for (size_t e = 0; e < k * ldb; e++) B[e] *= mags[g];
+                    for (size_t e = 0; e < m * ldc + 1; e++) C[e] = -7.0;
+                    mct_small_gemm(m, n, k, A, lda, B, ldb, C, ldc);
+                    for (size_t i = 0; i < m; i++) {
+                        for (size_t j = 0; j < n; j++) {
+                            double s = 0, sa = 0;
+                            for (size_t p = 0; p < k; p++) {
+                                s = fma(A[i * lda + p], B[p * ldb + j], s);
+                                sa += fabs(A[i * lda + p] * B[p * ldb + j]);
+                            }
+                            double err = fabs(C[i * ldc + j] - s);
+                            double tol = 4 * DBL_EPSILON * sa + 1e-300;
+                            if (!(err <= tol)) bad++;
+                            if (sa > 0) worst = fmax(worst, err / sa);
+                        }
+                        for (size_t j = n; j < ldc && i * ldc + j < m * ldc; j++)
+                            padding += C[i * ldc + j] != -7.0;
+                    }
+                    free(A);
+                    free(B);
+                    free(C);
+                }
+    CHECK(bad == 0, "small_gemm: %zu entries off the naive sums", bad);
+    CHECK(padding == 0, "small_gemm: %zu padding entries written", padding);
+    printf("small_gemm vs naive loops: worst error %.2g of the sum of |products|\n", worst);
+}
+
 int main(void) {
     /* OpenBLAS at 2 threads from the start whatever OPENBLAS_NUM_THREADS says (the
      * scripts set 1), so that every loop below runs the guard of parallel.c */
@@ -353,6 +402,7 @@ int main(void) {
     blas_threads(blas0);
     determinism();
     pass_over_t();
+    small_gemm_vs_loops();
     mct_context_destroy(ctx);
     return test_report("test_recognize");
 }
