@@ -89,7 +89,8 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   # lib/secular.c: its loops over the roots' lanes call sqrt, which without errno to set (the
   # library reads none of libm's) is one instruction, so that they vectorize; no FMA
   # contraction, so that a root's arithmetic is the same in its vectorized and scalar loops
-  # and in every clone (the same bits on every x86-64 CPU).
+  # and in every clone (the same bits on every x86-64 CPU). GCC under -std=c11 (C_EXTENSIONS
+  # OFF above) does not contract anyway; the flag says so for Clang, whose default does.
   set_source_files_properties(lib/secular.c PROPERTIES COMPILE_OPTIONS
                               "-fno-math-errno;-ffp-contract=off")
 endif()

@@ -10,8 +10,9 @@
  * registers while it runs down k (masked loads and stores at the right edge; the rows past the
  * bottom edge repeat the last row and are not stored). Elsewhere a loop over j that the
  * compiler vectorizes, in clones (MCT_CLONES). Every C[i, j] is summed in the order of k, one
- * product at a time; the AVX-512 kernel and the clones with FMA round each step once, the
- * baseline clone twice, as dgemm's own kernels differ by CPU. */
+ * product at a time: the AVX-512 kernel rounds each step once (FMA), the loop's clones twice
+ * (the library is compiled as ISO C, where GCC does not contract a product and a sum into an
+ * FMA), so results differ by CPU in the last bits, as dgemm's own kernels do. */
 #include "recognize_internal.h"
 
 #include <cblas.h>

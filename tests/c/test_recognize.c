@@ -330,8 +330,8 @@ static void pass_over_t(void) {
 }
 
 /* small_gemm.c (the host's candidate cores) against a naive loop in the order of k: within
- * 4 eps of the sum of |products| at every entry (its kernel and the FMA clones round once a
- * step, the baseline clone twice; dgemm from m n k = 32768 on, in its own order), over edge
+ * 4 eps of the sum of |products| at every entry (its AVX-512 kernel rounds once a step, the
+ * loop's clones twice; dgemm from m n k = 32768 on, in its own order), over edge
  * shapes (0, 1 and either side of the kernel's 4 rows and 16 columns), leading dimensions past
  * the width, and magnitudes 1e-300 and 1e300 (from entries of 1e-150 and 1e150); C's padding
  * left untouched. */
@@ -361,7 +361,8 @@ static void small_gemm_vs_loops(void) {
                                 sa += fabs(A[i * lda + p] * B[p * ldb + j]);
                             }
                             double err = fabs(C[i * ldc + j] - s);
-                            double tol = 4 * DBL_EPSILON * sa + 1e-300;
+                            /* and a subnormal product's absolute rounding, per step */
+                            double tol = 4 * DBL_EPSILON * sa + (double)k * DBL_TRUE_MIN;
                             if (!(err <= tol)) bad++;
                             if (sa > 0) worst = fmax(worst, err / sa);
                         }
