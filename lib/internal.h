@@ -190,6 +190,11 @@ double mct_sumsq(const double *v, size_t n);
 /* max |x| over n entries into *amax and the index of the first entry that is not finite (n:
  * none; *amax is then not set), in one pass. */
 size_t mct_max_finite(const double *x, size_t n, double *amax);
+/* 0 where big (a largest magnitude) is 0 or lies within [2^-lim, 2^lim]; else the e that
+ * brings it to [1, 2) as ldexp(big, e): the scaling of the secular solves and the small
+ * eigenproblems, exact (only exponents change) and by ldexp, since below 2^-1023 the factor
+ * 2^e itself would overflow. */
+int mct_pow2_exponent(double big, int lim);
 /* t (n x m) = the transpose of the row-major m x n matrix a. */
 void mct_transpose(const double *a, size_t m, size_t n, double *t);
 
@@ -211,9 +216,14 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
                      size_t *iwork);
 int mct_rank1_svd(size_t n, const double *d, const double *z, double *sigma, double *v,
                   int transposed, double *work, size_t *iwork);
-/* idx sorted by key[idx], ascending (or descending), stable (an insertion sort: the inputs
- * arrive nearly sorted) */
+/* idx sorted by key[idx], ascending (or descending), equal keys by ascending index, so that
+ * the result does not depend on idx's starting order (an insertion sort: O(n) when idx starts
+ * close to sorted) */
 void mct_sort_index(size_t *idx, const double *key, size_t n, int descending);
+/* order: the indices of the n values lam by descending value (equal ones by index), sorted
+ * from the reversed indices: the secular roots come ascending, so without deflation that is
+ * already the order (O(n), where the identity would take O(n^2) moves) */
+void mct_value_order(size_t n, const double *lam, size_t *order);
 /* The deflation of one problem (dlasd2), the one owner of its decisions for the C loop and
  * the device (secular_cl.c): sorted by |d| (perm, dw = |d|, zw = z in that order), a tiny z_j
  * leaves (d_j, e_j) a singular pair (defl[j] = 1), two d's closer than the tolerance are

@@ -80,6 +80,11 @@ cleanup:
     return st;
 }
 
+int mct_pow2_exponent(double big, int lim) {
+    if (big == 0 || (big >= ldexp(1.0, -lim) && big <= ldexp(1.0, lim))) return 0;
+    return -ilogb(big);
+}
+
 /* max |x| over n entries into *amax, and the index of the first entry that is not finite
  * (n: none), in one pass: blocks of 4096 without a branch per entry; a block with a NaN or an
  * infinity is searched again for its first one. */

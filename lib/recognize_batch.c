@@ -323,9 +323,9 @@ static void batch_worker(void *arg, unsigned tid) {
     mct_cand_scratch w;
     /* the svd route serves the downdate route's left-over queries too */
     int ok = mct_cand_scratch_init(r, r->route != MCT_ROUTE_BASES, r->route != MCT_ROUTE_SVD, &w);
-    /* host products: one problem's factors, T1, T2 and its core per thread */
+    /* host products per thread: T1, T2, the core, Pt^T and one problem's factors */
     size_t fsz = r1 * M + r2 * N + r3 * R + R;
-    size_t hsz = K * R + r1 * N * R + r1 * r2 * R + r1 * r2 * r3 + R * r3 + fsz;
+    size_t hsz = r1 * N * R + r1 * r2 * R + r1 * r2 * r3 + R * r3 + fsz;
     double *hw = host ? malloc(hsz * sizeof(double)) : NULL;
     double *hf = hw ? hw + (hsz - fsz) : NULL, *ptt = hf ? hf - R * r3 : NULL;
     if (host && !hw) ok = 0;

@@ -34,12 +34,19 @@ void mct_sort_index(size_t *idx, const double *key, size_t n, int descending) {
     for (size_t a = 1; a < n; a++) {
         size_t v = idx[a], b = a;
         double kv = key[v];
-        while (b > 0 && (descending ? key[idx[b - 1]] < kv : key[idx[b - 1]] > kv)) {
+        for (; b > 0; b--) {
+            double ku = key[idx[b - 1]];
+            int after = descending ? ku < kv : ku > kv; /* idx[b - 1] goes after v */
+            if (!after && !(ku == kv && idx[b - 1] > v)) break;
             idx[b] = idx[b - 1];
-            b--;
         }
         idx[b] = v;
     }
+}
+
+void mct_value_order(size_t n, const double *lam, size_t *order) {
+    for (size_t c = 0; c < n; c++) order[c] = n - 1 - c;
+    mct_sort_index(order, lam, n, 1);
 }
 
 /* The workspace of mct_rank1_svd_ex, carved from work (mct_rank1_svd_work(n) doubles: seven
@@ -66,20 +73,19 @@ static size_t carved(size_t n) { return 7 * n + 3 * n * n + 4 * n + 13 * n; }
 /* rank1_carve's doubles, then d and z scaled (scaled_input) */
 size_t mct_rank1_svd_work(size_t n) { return carved(n) + 2 * n; }
 
-/* 0, or the power of two e (2^e) that brings max(|d|, |z|) to [1, 2) where it is outside
- * [2^-200, 2^200] (then *d and *z point at the scaled copies in `room`, 2 n doubles): the
- * values scale by it and the vectors do not, so it is exact, and at ordinary scales nothing
- * changes. Far from 1 the secular terms, the squares of the deflation tests and rho = inf's
- * cap (d_max^2 / eps^2) would under- or overflow. By ldexp, not by a factor: below 2^-1023
- * the factor 2^e itself would overflow. */
+/* 0, or the exponent e (mct_pow2_exponent) that brings max(|d|, |z|) to [1, 2) where it is
+ * outside [2^-200, 2^200] (then *d and *z point at the copies scaled by 2^e in `room`, 2 n
+ * doubles): the values scale and the vectors do not, so it is exact, and at ordinary scales
+ * nothing changes. Far from 1 the secular terms, the squares of the deflation tests and
+ * rho = inf's cap (d_max^2 / eps^2) would under- or overflow. */
 static int scaled_input(size_t n, const double **d, const double **z, double *room) {
     double big = 0;
     for (size_t j = 0; j < n; j++) {
         if (fabs((*d)[j]) > big) big = fabs((*d)[j]);
         if (fabs((*z)[j]) > big) big = fabs((*z)[j]);
     }
-    if (big == 0 || !isfinite(big) || (big >= 0x1p-200 && big <= 0x1p200)) return 0;
-    int e = -ilogb(big);
+    int e = isfinite(big) ? mct_pow2_exponent(big, 200) : 0;
+    if (e == 0) return 0;
     for (size_t j = 0; j < n; j++) {
         room[j] = ldexp((*d)[j], e);
         room[n + j] = ldexp((*z)[j], e);
@@ -466,23 +472,6 @@ static void undeflate(size_t n, size_t k, size_t nrot, rank1_ws *w) {
     mct_secular_undeflate(n, k, w->defl, w->dw, w->rot, nrot, w->lam, w->x, w->last);
 }
 
-/* order: the indices of lam by descending value, equal values by ascending index (what a
- * stable sort from the identity gives). The insertion sort starts from the reversed indices:
- * the roots come ascending, so that without deflation it finds them in order (O(n); from the
- * identity it would take O(n^2) moves). */
-static void value_order(size_t n, const double *lam, size_t *order) {
-    for (size_t c = 0; c < n; c++) order[c] = n - 1 - c;
-    for (size_t a = 1; a < n; a++) {
-        size_t v = order[a], b = a;
-        double kv = lam[v];
-        while (b > 0 && (lam[order[b - 1]] < kv || (lam[order[b - 1]] == kv && order[b - 1] > v))) {
-            order[b] = order[b - 1];
-            b--;
-        }
-        order[b] = v;
-    }
-}
-
 /* sigma descending and v (rows when transposed, else columns) in the input's order; u, when
  * not NULL, the left vectors of [diag(d); z^T]: A v_c = s_c u_c, its diagonal rows d_j v_c[j]
  * (no cancellation) and its z row from the secular equation, then normalized. */
@@ -527,7 +516,7 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
                      double *sigma, double *v, int transposed, double *u, double *work,
                      size_t *iwork) {
     if (n == 0) return 0;
-    int scale = scaled_input(n, &d, &z, work + carved(n));
+    int e2 = scaled_input(n, &d, &z, work + carved(n));
     rank1_ws w = rank1_carve(n, work, iwork);
     size_t nrot;
     double nw2;
@@ -546,10 +535,10 @@ int mct_rank1_svd_ex(size_t n, const double *d, const double *z, double rho, int
         secular_vectors(n, k, &w);
     }
     undeflate(n, k, nrot, &w);
-    value_order(n, w.lam, w.order);
+    mct_value_order(n, w.lam, w.order);
     write_vectors(n, &w, sigma, v, transposed, u);
-    if (scale != 0)
-        for (size_t c = 0; c < n; c++) sigma[c] = ldexp(sigma[c], -scale);
+    if (e2 != 0)
+        for (size_t c = 0; c < n; c++) sigma[c] = ldexp(sigma[c], -e2);
     return 0;
 }
 

@@ -112,8 +112,7 @@ static int finish_one(mct_secular_batch *b, size_t p, double *sigma, double *v, 
     if (v && k == 1) x[nd[0]] = 1.0;
     /* the deflated pairs and the rotations undone: secular.c's, as its deflation */
     mct_secular_undeflate(n, k, defl, dw, b->rot + p * 4 * n, b->nrot[p], lamw, v ? x : NULL, NULL);
-    for (size_t c = 0; c < n; c++) order[c] = c;
-    mct_sort_index(order, lamw, n, 1);
+    mct_value_order(n, lamw, order);
     for (size_t c = 0; c < n; c++) sg[c] = lamw[order[c]] * b->sc[p];
     for (size_t c = 0; v && c < n; c++)
         for (size_t j = 0; j < n; j++) vp[c * n + perm[j]] = x[order[c] * n + j];

@@ -28,25 +28,6 @@ static inline double pythag(double a, double b) {
     return w * sqrt(1.0 + q * q);
 }
 
-/* Where the largest |a_ij| lies outside 2^-500 .. 2^500, a is scaled by the power of two 2^e
- * that brings it to [1, 2) (by ldexp: below 2^-1023 the factor 2^e would overflow; exact, but
- * for entries below 2^-1022 / 2^e, which become subnormal or zero, negligible against the
- * largest); e, or 0 where no scaling is needed. Far from 1 the Householder and QL steps'
- * products of two entries would under- or overflow; the values scale back and the vectors
- * are the same. (LAPACK's dsyev scales too, to the edge of its safe range.) *ok: 0 where an
- * entry is not finite. */
-static int scaled_matrix(double *a, size_t n, int *ok) {
-    double big = 0;
-    *ok = 1;
-    for (size_t i = 0; i < n * n; i++) {
-        if (!(fabs(a[i]) <= DBL_MAX)) *ok = 0;
-        big = fabs(a[i]) > big ? fabs(a[i]) : big;
-    }
-    if (!*ok || big == 0 || (big >= 0x1p-500 && big <= 0x1p500)) return 0;
-    int e = -ilogb(big);
-    for (size_t i = 0; i < n * n; i++) a[i] = ldexp(a[i], e);
-    return e;
-}
 
 static int small_syev(double *restrict a, size_t n, double *restrict w, double *restrict e) {
     if (n == 0) return 0;
@@ -200,9 +181,16 @@ static int small_syev(double *restrict a, size_t n, double *restrict w, double *
     return 0;
 }
 
+/* Where the largest |a_ij| lies outside 2^-500 .. 2^500, a is first scaled by the power of two
+ * that brings it to [1, 2) (mct_pow2_exponent; exact, but for entries that become subnormal
+ * or zero, negligible against the largest): far from 1 the Householder and QL steps' products
+ * of two entries would under- or overflow. The values scale back and the vectors are the
+ * same. (LAPACK's dsyev scales too, to the edge of its safe range.) */
 int mct_small_syev(double *restrict a, size_t n, double *restrict w, double *restrict e) {
-    int ok, s = scaled_matrix(a, n, &ok);
-    if (!ok) return -1;
+    double big = 0;
+    if (mct_max_finite(a, n * n, &big) != n * n) return -1;
+    int s = mct_pow2_exponent(big, 500);
+    for (size_t i = 0; s != 0 && i < n * n; i++) a[i] = ldexp(a[i], s);
     int info = small_syev(a, n, w, e);
     /* entries spanning more than about 2^1000 can still overflow a QL shift (dsyevd copes) */
     for (size_t i = 0; i < n && info == 0; i++) info = isfinite(w[i]) ? 0 : -1;
